@@ -5,7 +5,7 @@
 use crate::error::{option, Result};
 use crate::linalg::Factor;
 use crate::model::{check_model, Model};
-use crate::solve::{evaluate, free_set};
+use crate::solve::{factor_cols, free_set};
 
 /// How the numerical rank is decided from the singular values `σ_1 ≥ … ≥ σ_n` of the column-scaled Jacobian.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -413,13 +413,12 @@ pub fn analyse<M: Model + ?Sized>(
         None => model.parameters().iter().map(|p| p.value).collect(),
     };
     let w = vec![1.0; model.blocks().len()];
-    let (_, a) = evaluate(model, &x, &free, &w)?;
     let gram = crate::linalg::Factorization::Auto.gram(
         model.n_residuals(),
         free.len(),
         threshold.needs_accuracy(),
     );
-    let f = crate::linalg::factor(a, gram)?;
+    let (_, f) = factor_cols(model, &x, &free, &w, gram, true)?;
     let names: Vec<String> = free
         .iter()
         .map(|&k| model.parameters()[k].name.clone())

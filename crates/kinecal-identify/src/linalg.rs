@@ -17,9 +17,9 @@
 use crate::error::{IdentifyError, Result};
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::evd;
 use faer::linalg::qr::col_pivoting::factor as cpqr;
 use faer::linalg::qr::no_pivoting::factor as qr;
+use faer::linalg::solvers::Solve;
 use faer::linalg::svd;
 use faer::{Accum, Mat, MatRef, Par};
 
@@ -54,6 +54,15 @@ pub(crate) struct Factor {
     pub c: Vec<f64>,
     /// `‖r_w‖²`.
     pub rss: f64,
+    /// `J_sᵀ J_s` (n × n).
+    pub gs: Mat<f64>,
+    /// `J_sᵀ r_w` (the scaled gradient).
+    pub b: Vec<f64>,
+    /// Whether `s`, `V`, `g`, `RJ`, `c` are filled (the Gram path computes them only on demand,
+    /// [`Factor::ensure_spectral`]).
+    pub spectral: bool,
+    /// Whether `RJ`, `c` come from a QR of the tall matrix (more accurate predicted reductions).
+    from_qr: bool,
 }
 
 /// How the tall matrix is factored.
@@ -241,6 +250,20 @@ pub(crate) fn factor(mut a: Mat<f64>, gram: bool) -> Result<Factor> {
         }
         V = Vs;
     }
+    let mut gs = Mat::<f64>::zeros(n, n);
+    if k > 0 && n > 0 {
+        faer::linalg::matmul::matmul(
+            gs.as_mut(),
+            Accum::Replace,
+            RJ.as_ref().transpose(),
+            RJ.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+    }
+    let b = (0..n)
+        .map(|j| (0..k).map(|i| RJ[(i, j)] * c[i]).sum())
+        .collect();
     Ok(Factor {
         n,
         m,
@@ -253,12 +276,14 @@ pub(crate) fn factor(mut a: Mat<f64>, gram: bool) -> Result<Factor> {
         RJ,
         c,
         rss,
+        gs,
+        b,
+        spectral: true,
+        from_qr: true,
     })
 }
 
-/// The Gram path: `G = [J_w | r_w]ᵀ[J_w | r_w]`, scaled to unit diagonal on the Jacobian block, and its symmetric
-/// eigendecomposition `G_s = V S² Vᵀ`; `R_J = S Vᵀ` and `c = g = S⁻¹ Vᵀ J_sᵀ r` play the roles of the QR path's
-/// factor and projected residual (every formula below only uses `R_Jᵀ R_J = J_sᵀ J_s` and `R_Jᵀ c = J_sᵀ r`).
+/// The Gram path from the tall matrix `a = [J_w | r_w]`: one matrix product, then [`factor_from_gram`].
 fn factor_gram(a: Mat<f64>) -> Result<Factor> {
     let m = a.nrows();
     let n = a.ncols() - 1;
@@ -271,7 +296,18 @@ fn factor_gram(a: Mat<f64>) -> Result<Factor> {
         1.0,
         par_for(m, n + 1),
     );
-    let rss = a.col(n).squared_norm_l2();
+    factor_from_gram(G.as_ref(), m, true)
+}
+
+/// The Gram path: `G = [J_w | r_w]ᵀ[J_w | r_w]` (`(n+1) × (n+1)`, from [`crate::Model::normal_equations`]) of an
+/// `m`-row problem, scaled to unit diagonal on the Jacobian block: `G_s = J_sᵀ J_s`, `b = J_sᵀ r_w`. With
+/// `spectral`, also the symmetric eigendecomposition `G_s = V S² Vᵀ`, and `R_J = S Vᵀ`, `c = g = S⁻¹ Vᵀ b` play
+/// the roles of the QR path's factor and projected residual (every formula only uses `R_Jᵀ R_J = G_s` and
+/// `R_Jᵀ c = b`). Without it, only the Cholesky steps ([`Factor::lm_step_chol`]) are available until
+/// [`Factor::ensure_spectral`].
+pub(crate) fn factor_from_gram(G: MatRef<'_, f64>, m: usize, spectral: bool) -> Result<Factor> {
+    let n = G.nrows().saturating_sub(1);
+    let rss = G[(n, n)];
     let mut col_norm: Vec<f64> = (0..n).map(|k| G[(k, k)].max(0.0).sqrt()).collect();
     if let Some(k) = col_norm.iter().position(|v| !v.is_finite()) {
         return Err(IdentifyError::NonFinite {
@@ -298,7 +334,7 @@ fn factor_gram(a: Mat<f64>) -> Result<Factor> {
             scale[k] = col_norm[k];
         }
     }
-    let Gs = Mat::from_fn(n, n, |i, j| {
+    let gs = Mat::from_fn(n, n, |i, j| {
         if zero_col[i] || zero_col[j] {
             0.0
         } else {
@@ -314,55 +350,97 @@ fn factor_gram(a: Mat<f64>) -> Result<Factor> {
             }
         })
         .collect();
-    let mut ev = Mat::<f64>::zeros(n, n);
-    let mut lam = Diag::<f64>::zeros(n);
-    let mut mem = MemBuffer::new(evd::self_adjoint_evd_scratch::<f64>(
-        n,
-        evd::ComputeEigenvectors::Yes,
-        Par::Seq,
-        Default::default(),
-    ));
-    evd::self_adjoint_evd(
-        Gs.as_ref(),
-        lam.as_mut(),
-        Some(ev.as_mut()),
-        Par::Seq,
-        MemStack::new(&mut mem),
-        Default::default(),
-    )
-    .map_err(svd_err)?;
-    // Eigenvalues ascending → singular values descending.
-    let s: Vec<f64> = (0..n)
-        .map(|i| lam.column_vector()[n - 1 - i].max(0.0).sqrt())
-        .collect();
-    let V = Mat::from_fn(n, n, |k, i| ev[(k, n - 1 - i)]);
-    let g: Vec<f64> = (0..n)
-        .map(|i| {
-            let vb: f64 = (0..n).map(|k| V[(k, i)] * b[k]).sum();
-            if s[i] > 0.0 {
-                vb / s[i]
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let RJ = Mat::from_fn(n, n, |i, j| s[i] * V[(j, i)]);
-    Ok(Factor {
+    let mut f = Factor {
         n,
         m,
         scale,
         col_norm,
         zero_col,
-        c: g.clone(),
-        s,
-        V,
-        g,
-        RJ,
+        s: vec![0.0; n],
+        V: Mat::identity(n, n),
+        g: vec![0.0; n],
+        RJ: Mat::zeros(0, n),
+        c: Vec::new(),
         rss,
-    })
+        gs,
+        b,
+        spectral: false,
+        from_qr: false,
+    };
+    if spectral {
+        f.ensure_spectral()?;
+    }
+    Ok(f)
+}
+
+/// Symmetric eigendecomposition of a small matrix (nalgebra's implicit QR; measured 2.6× faster than faer's at
+/// n = 26): eigenvalues descending and the matching eigenvectors as columns.
+fn small_sym_evd(a: MatRef<'_, f64>) -> Result<(Vec<f64>, Mat<f64>)> {
+    let n = a.nrows();
+    let na = nalgebra::DMatrix::from_fn(n, n, |i, j| 0.5 * (a[(i, j)] + a[(j, i)]));
+    let e = nalgebra::SymmetricEigen::try_new(na, f64::EPSILON, 10_000)
+        .ok_or_else(|| svd_err("symmetric eigenvalue iteration did not converge"))?;
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| e.eigenvalues[j].total_cmp(&e.eigenvalues[i]));
+    let lam = order.iter().map(|&i| e.eigenvalues[i]).collect();
+    let V = Mat::from_fn(n, n, |k, i| e.eigenvectors[(k, order[i])]);
+    Ok((lam, V))
 }
 
 impl Factor {
+    /// Fill the spectral part (`s`, `V`, `g`, `R_J`, `c`) of a Gram-path factor from `G_s` and `b`.
+    ///
+    /// # Errors
+    /// [`IdentifyError::Linalg`] if the eigenvalue iteration fails.
+    pub fn ensure_spectral(&mut self) -> Result<()> {
+        if self.spectral {
+            return Ok(());
+        }
+        let n = self.n;
+        if n > 0 {
+            let (lam, V) = small_sym_evd(self.gs.as_ref())?;
+            let s: Vec<f64> = lam.iter().map(|l| l.max(0.0).sqrt()).collect();
+            let g: Vec<f64> = (0..n)
+                .map(|i| {
+                    let vb: f64 = (0..n).map(|k| V[(k, i)] * self.b[k]).sum();
+                    if s[i] > 0.0 {
+                        vb / s[i]
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            self.RJ = Mat::from_fn(n, n, |i, j| s[i] * V[(j, i)]);
+            self.c = g.clone();
+            self.s = s;
+            self.g = g;
+            self.V = V;
+        }
+        self.spectral = true;
+        Ok(())
+    }
+
+    /// Levenberg–Marquardt step in scaled coordinates by a Cholesky factorisation: `(G_s + μI) δ_s = b` (all
+    /// directions; for full-rank problems). `None` if the matrix is not numerically positive definite.
+    pub fn lm_step_chol(&self, mu: f64) -> Option<Vec<f64>> {
+        self.damped_solve(mu, |k| self.b[k])
+    }
+
+    /// Tikhonov step `(G_s + λI) δ_s = b − λ z` by Cholesky (all directions; full-rank problems).
+    pub fn tikhonov_step_chol(&self, lambda: f64, z: Option<&[f64]>) -> Option<Vec<f64>> {
+        self.damped_solve(lambda, |k| self.b[k] - z.map_or(0.0, |z| lambda * z[k]))
+    }
+
+    fn damped_solve(&self, mu: f64, rhs: impl Fn(usize) -> f64) -> Option<Vec<f64>> {
+        let n = self.n;
+        let a = Mat::from_fn(n, n, |i, j| self.gs[(i, j)] + if i == j { mu } else { 0.0 });
+        let llt = a.as_ref().llt(faer::Side::Lower).ok()?;
+        let rhs = Mat::from_fn(n, 1, |i, _| rhs(i));
+        let x = llt.solve(rhs.as_ref());
+        let out: Vec<f64> = (0..n).map(|i| x[(i, 0)]).collect();
+        out.iter().all(|v| v.is_finite()).then_some(out)
+    }
+
     /// Largest singular value.
     pub fn s_max(&self) -> f64 {
         self.s.first().copied().unwrap_or(0.0)
@@ -414,6 +492,16 @@ impl Factor {
 
     /// `‖r‖² − ‖r − J_s δ_s‖²`: the reduction of the weighted sum of squares the linear model predicts.
     pub fn predicted_reduction(&self, ds: &[f64]) -> f64 {
+        if !self.from_qr {
+            // 2 δᵀb − δᵀ G_s δ
+            let n = self.n;
+            let mut red = 0.0;
+            for i in 0..n {
+                let gi: f64 = (0..n).map(|j| self.gs[(i, j)] * ds[j]).sum();
+                red += ds[i] * (2.0 * self.b[i] - gi);
+            }
+            return red;
+        }
         let k = self.RJ.nrows();
         let mut red = 0.0;
         for i in 0..k {
@@ -428,23 +516,25 @@ impl Factor {
 
     /// Scaled gradient `J_sᵀ r = R_Jᵀ c` (its k-th entry is the cosine between column k and `r`, times `‖r‖`).
     pub fn gradient(&self) -> Vec<f64> {
-        let k = self.RJ.nrows();
-        (0..self.n)
-            .map(|j| (0..k).map(|i| self.RJ[(i, j)] * self.c[i]).sum())
-            .collect()
+        self.b.clone()
     }
 
     /// Scaled covariance `Σ_{i<rank} v_i v_iᵀ / s_i²` (the pseudo-inverse of `J_sᵀ J_s` on the identifiable
     /// subspace), unscaled to parameter units: `D⁻¹ (·) D⁻¹`.
     pub fn covariance(&self, rank: usize) -> Mat<f64> {
         let n = self.n;
-        Mat::from_fn(n, n, |a, b| {
-            let mut acc = 0.0;
-            for i in 0..rank {
-                acc += self.V[(a, i)] * self.V[(b, i)] / (self.s[i] * self.s[i]);
-            }
-            acc / (self.scale[a] * self.scale[b])
-        })
+        // W = D⁻¹ V_r S_r⁻¹, covariance W Wᵀ.
+        let w = Mat::from_fn(n, rank, |a, i| self.V[(a, i)] / (self.s[i] * self.scale[a]));
+        let mut c = Mat::<f64>::zeros(n, n);
+        faer::linalg::matmul::matmul(
+            c.as_mut(),
+            Accum::Replace,
+            w.as_ref(),
+            w.as_ref().transpose(),
+            1.0,
+            Par::Seq,
+        );
+        c
     }
 
     /// Norm of the projection of the unit vector `e_k` (scaled space) onto the null space `span(v_i, i ≥ rank)`.
@@ -456,12 +546,16 @@ impl Factor {
     }
 
     /// Base parameters by QR with column pivoting of `R_J` (equivalent to pivoting `J_s`, since `Q` preserves norms
-    /// and projections). Returns the base columns in pivot order and, for each dropped column, its expansion on the
+    /// and projections); at full rank, all columns in their order. Returns the base columns in pivot order and, for each dropped column, its expansion on the
     /// base columns in scaled units `J_s[:, d] ≈ Σ coef_i J_s[:, base_i]` and the norm of the remainder.
     pub fn base_parameters(&self, rank: usize) -> (Vec<usize>, Vec<DroppedColumn>) {
         let n = self.n;
         if n == 0 {
             return (Vec::new(), Vec::new());
+        }
+        if rank >= n {
+            // Full rank: every parameter is a base parameter (listed in column order).
+            return ((0..n).collect(), Vec::new());
         }
         let (R, fwd) = small_col_piv_qr(self.RJ.as_ref());
         let k = R.nrows();

@@ -10,13 +10,15 @@
 #![allow(non_snake_case)]
 
 use crate::error::{check_finite, data, shape, Result};
-use crate::model::{check_call, BlockKind, Model, ParamInfo};
-use faer::MatMut;
+use crate::model::{check_call, check_free, check_gram_call, BlockKind, Model, ParamInfo};
+use faer::{Accum, Mat, MatMut, Par};
 use kinecal_kinematics::eval::{
-    check_joints, fk_batch, identification_jacobian_batch, positions_batch, rotation_error,
+    check_joints, fk_batch, identification_jacobian_batch, identification_jacobian_blocked,
+    positions_batch, rotation_error,
 };
 use kinecal_kinematics::{JacobianKind, Program, Robot, Span, Unit};
 use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
 
 /// The robot and the joint vectors shared by every serial measurement model.
 #[derive(Clone, Debug)]
@@ -53,9 +55,19 @@ impl Chain {
         Ok(self.robot.with_values(&x[..self.np])?)
     }
 
+    /// The chain compiled at `x` with Jacobian columns `cols`.
+    fn program(&self, x: &[f64], cols: &[usize]) -> Result<Program> {
+        Ok(Program::with_values(
+            &self.robot,
+            &x[..self.np],
+            Span::default(),
+            cols,
+        )?)
+    }
+
     /// TCP positions (`n × 3`) at `x`.
     fn positions(&self, x: &[f64]) -> Result<Vec<f64>> {
-        let prog = Program::new(&self.robot_at(x)?, Span::default(), &[])?;
+        let prog = self.program(x, &[])?;
         let mut out = vec![0.0; 3 * self.n];
         positions_batch(&prog, &self.joints, &mut out)?;
         Ok(out)
@@ -63,7 +75,7 @@ impl Chain {
 
     /// TCP frames (`n` row-major 4 × 4) at `x`.
     fn frames(&self, x: &[f64]) -> Result<Vec<f64>> {
-        let prog = Program::new(&self.robot_at(x)?, Span::default(), &[])?;
+        let prog = self.program(x, &[])?;
         let mut out = vec![0.0; 16 * self.n];
         fk_batch(&prog, &self.joints, &mut out)?;
         Ok(out)
@@ -93,11 +105,116 @@ impl Chain {
         cols: &[usize],
         kind: JacobianKind,
     ) -> Result<(Vec<f64>, Vec<f64>)> {
-        let prog = Program::new(&self.robot_at(x)?, Span::default(), cols)?;
+        let prog = self.program(x, cols)?;
         let mut jac = vec![0.0; kind.rows() * self.n * cols.len()];
         let mut poses = vec![0.0; 16 * self.n];
         identification_jacobian_batch(&prog, &self.joints, kind, &mut jac, Some(&mut poses))?;
         Ok((jac, poses))
+    }
+}
+
+/// Configurations per Jacobian chunk of the fused normal equations: the chunk's `[W J | W r]` (384 × 27 for 26
+/// columns, 83 kB) stays in L2 between the kernel writing it and the Gram product reading it.
+const GRAM_CHUNK: usize = 128;
+/// Chunks per parallel task; the partition into tasks is fixed, and their Gram matrices are summed in order, so the
+/// result does not depend on the number of threads.
+const GRAM_TASK_CHUNKS: usize = 8;
+
+impl Chain {
+    /// Fused normal equations of a TCP-position model: residual row `3i + k` is `target(i, k) − p_k(q_i)`.
+    /// Evaluates the column-blocked Jacobian chunk by chunk, weights it and accumulates `[WJ | Wr]ᵀ[WJ | Wr]`
+    /// without storing `J`; tasks of [`GRAM_TASK_CHUNKS`] chunks run in parallel (rayon).
+    fn position_normal_equations(
+        &self,
+        x: &[f64],
+        cols: &[usize],
+        target: impl Fn(usize, usize) -> f64 + Sync,
+        row_weights: Option<&[f64]>,
+        r: &mut [f64],
+        mut gram: MatMut<'_, f64>,
+    ) -> Result<()> {
+        let prog = self.program(x, cols)?;
+        let nj = self.robot.n_joints();
+        let k = cols.len();
+        let task_len = GRAM_CHUNK * GRAM_TASK_CHUNKS;
+        // Chunk buffer `[W J | W r]`, column-major with leading dimension `ld`; rows in the kernel's blocked order
+        // (all x components of the chunk, then y, then z).
+        let ld = 3 * GRAM_CHUNK.min(self.n);
+        let task = |t: usize, rt: &mut [f64]| -> Result<Mat<f64>> {
+            let i0 = t * task_len;
+            let nt = rt.len() / 3;
+            let mut g = Mat::<f64>::zeros(k + 1, k + 1);
+            let mut a = vec![0.0; ld * (k + 1)];
+            let mut pos = vec![0.0; ld];
+            let mut c0 = 0;
+            while c0 < nt {
+                let len = (ld / 3).min(nt - c0);
+                let rows = 3 * len;
+                let first = i0 + c0;
+                let q = &self.joints[first * nj..(first + len) * nj];
+                identification_jacobian_blocked(
+                    &prog,
+                    q,
+                    JacobianKind::Position,
+                    &mut a,
+                    ld,
+                    Some(&mut pos[..rows]),
+                )?;
+                let (ja, ra) = a.split_at_mut(k * ld);
+                for i in 0..len {
+                    for d in 0..3 {
+                        let v = target(first + i, d) - pos[d * len + i];
+                        rt[3 * (c0 + i) + d] = v;
+                        ra[d * len + i] = v;
+                    }
+                }
+                if let Some(w) = row_weights {
+                    let wt = &w[3 * first..3 * (first + len)];
+                    for col in ja.chunks_exact_mut(ld).chain(std::iter::once(&mut ra[..])) {
+                        for i in 0..len {
+                            for d in 0..3 {
+                                col[d * len + i] *= wt[3 * i + d];
+                            }
+                        }
+                    }
+                }
+                let av = faer::MatRef::from_column_major_slice_with_stride(
+                    &a[..(k * ld + rows)],
+                    rows,
+                    k + 1,
+                    ld,
+                );
+                faer::linalg::matmul::matmul(
+                    g.as_mut(),
+                    Accum::Add,
+                    av.transpose(),
+                    av,
+                    1.0,
+                    Par::Seq,
+                );
+                c0 += len;
+            }
+            Ok(g)
+        };
+        let n_tasks = self.n.div_ceil(task_len);
+        let parts: Vec<Result<Mat<f64>>> = if n_tasks <= 1 {
+            vec![task(0, r)]
+        } else {
+            r.par_chunks_mut(3 * task_len)
+                .enumerate()
+                .map(|(t, rt)| task(t, rt))
+                .collect()
+        };
+        gram.fill(0.0);
+        for p in parts {
+            let p = p?;
+            for j in 0..=k {
+                for i in 0..=k {
+                    gram[(i, j)] += p[(i, j)];
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -301,6 +418,21 @@ impl Model for PositionModel {
             jac.rb_mut().col_mut(c).fill(0.0);
         }
         Ok(())
+    }
+    fn normal_equations(
+        &self,
+        x: &[f64],
+        free: &[usize],
+        row_weights: Option<&[f64]>,
+        r: &mut [f64],
+        gram: MatMut<'_, f64>,
+    ) -> Result<()> {
+        check_call(self, x, r, None)?;
+        check_free(free, self.params.len())?;
+        check_gram_call(3 * self.chain.n, free.len(), row_weights, &gram)?;
+        let meas = &self.measured;
+        self.chain
+            .position_normal_equations(x, free, |i, d| meas[3 * i + d], row_weights, r, gram)
     }
 }
 
@@ -810,5 +942,33 @@ impl Model for TargetModel {
             }
         }
         Ok(())
+    }
+    fn normal_equations(
+        &self,
+        x: &[f64],
+        free: &[usize],
+        row_weights: Option<&[f64]>,
+        r: &mut [f64],
+        mut gram: MatMut<'_, f64>,
+    ) -> Result<()> {
+        check_call(self, x, r, None)?;
+        check_free(free, self.params.len())?;
+        check_gram_call(3 * self.chain.n, free.len(), row_weights, &gram)?;
+        let np = self.chain.np;
+        if free.iter().any(|&k| k >= np) {
+            // Unknown target coordinates are free: the generic path (their columns are sparse).
+            let mut a = Mat::<f64>::zeros(3 * self.chain.n, free.len() + 1);
+            self.jacobian(x, free, r, a.as_mut().subcols_mut(0, free.len()))?;
+            return crate::model::gram_of(a.as_mut(), r, row_weights, gram.rb_mut());
+        }
+        let targets = &self.targets;
+        self.chain.position_normal_equations(
+            x,
+            free,
+            |i, d| x[np + 3 * targets[i] + d],
+            row_weights,
+            r,
+            gram,
+        )
     }
 }

@@ -17,7 +17,8 @@
 //!   every row has weight 1 in its SI unit.
 
 use crate::error::{check_finite, shape, IdentifyError, Result};
-use faer::{Mat, MatMut};
+use faer::reborrow::{Reborrow, ReborrowMut};
+use faer::{Accum, Mat, MatMut, Par};
 pub use kinecal_kinematics::Unit;
 
 /// One model parameter as the engine sees it.
@@ -113,6 +114,98 @@ pub trait Model {
         r: &mut [f64],
         jac: MatMut<'_, f64>,
     ) -> Result<()>;
+
+    /// Residuals at `x` into `r`, and the Gram matrix of the row-weighted Jacobian of `free` and residuals,
+    /// `gram = [W J | W r]ᵀ [W J | W r]` (`(k + 1) × (k + 1)`, `k = free.len()`, both triangles), with
+    /// `W = diag(row_weights)` (`None`: unit weights).
+    ///
+    /// The engine's normal-equation path (tall problems, [`crate::Factorization::Gram`]) calls only this. The
+    /// default forms `J` with [`Model::jacobian`]; a model may fuse the two so that `J` is never stored (and
+    /// parallelise over configurations: the serial measurement models do). Implementations must give the same
+    /// result, up to rounding, for any thread count.
+    ///
+    /// # Errors
+    /// As [`Model::jacobian`]; a shape error if `gram` or `row_weights` have the wrong size.
+    fn normal_equations(
+        &self,
+        x: &[f64],
+        free: &[usize],
+        row_weights: Option<&[f64]>,
+        r: &mut [f64],
+        mut gram: MatMut<'_, f64>,
+    ) -> Result<()> {
+        let m = self.n_residuals();
+        let k = free.len();
+        check_gram_call(m, k, row_weights, &gram)?;
+        let mut a = Mat::<f64>::zeros(m, k + 1);
+        self.jacobian(x, free, r, a.as_mut().subcols_mut(0, k))?;
+        gram_of(a.as_mut(), r, row_weights, gram.rb_mut())
+    }
+}
+
+/// `gram = [W J | W r]ᵀ [W J | W r]` for `a = [J | ·]` (`m × (k + 1)`, the last column is overwritten with `r`):
+/// the default [`Model::normal_equations`] once `J` is formed. For implementers.
+///
+/// # Errors
+/// A shape error for inconsistent sizes.
+pub fn gram_of(
+    mut a: MatMut<'_, f64>,
+    r: &[f64],
+    row_weights: Option<&[f64]>,
+    gram: MatMut<'_, f64>,
+) -> Result<()> {
+    let m = a.nrows();
+    let k = a.ncols().saturating_sub(1);
+    if r.len() != m || a.ncols() == 0 {
+        return Err(shape("r", format!("length {m}"), r.len().to_string()));
+    }
+    check_gram_call(m, k, row_weights, &gram)?;
+    for i in 0..m {
+        a[(i, k)] = r[i];
+    }
+    if let Some(w) = row_weights {
+        for c in 0..=k {
+            for (v, wi) in a.rb_mut().col_mut(c).iter_mut().zip(w) {
+                *v *= wi;
+            }
+        }
+    }
+    let par = if m * (k + 1) >= 100_000 {
+        faer::get_global_parallelism()
+    } else {
+        Par::Seq
+    };
+    faer::linalg::matmul::matmul(gram, Accum::Replace, a.rb().transpose(), a.rb(), 1.0, par);
+    Ok(())
+}
+
+/// Check the sizes of a [`Model::normal_equations`] call: `m` residual rows, `k` free columns. For implementers.
+///
+/// # Errors
+/// [`IdentifyError::ShapeMismatch`] naming `row_weights` or `gram`.
+pub fn check_gram_call(
+    m: usize,
+    k: usize,
+    row_weights: Option<&[f64]>,
+    gram: &MatMut<'_, f64>,
+) -> Result<()> {
+    if let Some(w) = row_weights {
+        if w.len() != m {
+            return Err(shape(
+                "row_weights",
+                format!("length {m}"),
+                w.len().to_string(),
+            ));
+        }
+    }
+    if gram.nrows() != k + 1 || gram.ncols() != k + 1 {
+        return Err(shape(
+            "gram",
+            format!("shape ({}, {})", k + 1, k + 1),
+            format!("({}, {})", gram.nrows(), gram.ncols()),
+        ));
+    }
+    Ok(())
 }
 
 /// Check the arguments of a [`Model`] call: `x` length and finiteness, `r` length, and (if given) the Jacobian shape

@@ -8,6 +8,14 @@
 //! problems under the default relative rank tolerance, from the Gram matrix `[J_s | r_w]ᵀ[J_s | r_w]` and its
 //! eigendecomposition ([`Factorization`]); `g = Uᵀ r_w`. `D` holds the current column norms, re-evaluated at every
 //! iterate (so LM's damping is Marquardt's and scale-invariant).
+//!
+//! On the Gram path the model supplies the normal equations directly ([`Model::normal_equations`]: the serial
+//! measurement models fuse Jacobian and product chunk by chunk, in parallel, never storing `J`), and LM and
+//! Tikhonov without `subspace` take their steps by a Cholesky factorisation of `J_sᵀJ_s + μI` (all directions: the
+//! problem is full rank or refused). The spectrum — singular values, null and weak directions, the rank test — is
+//! then computed at the start and at the solution only, and a problem that is rank deficient at either is refused.
+//! While steps still reduce the cost by more than 0.1 %, LM evaluates each trial point with its normal equations at
+//! once (a trial is almost always accepted there); near the optimum, trials cost one residual evaluation.
 //! With `r` the identifiable rank (all singular values above the threshold):
 //! * **SVD** (Hayes, seed 000): `δ_s = Σ_{i≤r} v_i g_i / s_i`, i.e. `Δρ = V Σ⁺ Uᵀ Δx` with the singular values
 //!   below the threshold annihilated; every step is taken.
@@ -49,7 +57,7 @@
 
 use crate::analysis::{from_factor, Identifiability, RankThreshold, DEFAULT_WEAK_RTOL};
 use crate::error::{option, IdentifyError, Result};
-use crate::linalg::{factor, Factor, Factorization};
+use crate::linalg::{factor, factor_from_gram, Factor, Factorization};
 use crate::model::{check_free, check_model, BlockKind, Model, Unit};
 use faer::Mat;
 
@@ -504,6 +512,52 @@ pub(crate) fn evaluate<M: Model + ?Sized>(
     Ok((r, a))
 }
 
+/// Residuals (raw) and the Gram matrix `[J_w | r_w]ᵀ[J_w | r_w]` at `x` for the columns `free`, rows weighted by
+/// `√w_b / σ` ([`Model::normal_equations`]).
+pub(crate) fn evaluate_gram<M: Model + ?Sized>(
+    model: &M,
+    x: &[f64],
+    free: &[usize],
+    block_w: &[f64],
+) -> Result<(Vec<f64>, Mat<f64>)> {
+    let m = model.n_residuals();
+    let n = free.len();
+    let mut g = Mat::<f64>::zeros(n + 1, n + 1);
+    let mut r = vec![0.0; m];
+    let unit = model.sigmas().is_none() && block_w.iter().all(|&w| w == 1.0);
+    let w = (!unit).then(|| row_weights(model, block_w));
+    model.normal_equations(x, free, w.as_deref(), &mut r, g.as_mut())?;
+    if let Some(i) = r.iter().position(|v| !v.is_finite()) {
+        return Err(IdentifyError::NonFinite {
+            what: "residuals".into(),
+            location: format!("row {}", i + 1),
+            value: r[i],
+        });
+    }
+    Ok((r, g))
+}
+
+/// Factor the free parameters `free` at `x`: the Gram path (spectral part only if `spectral`) or the QR path.
+pub(crate) fn factor_cols<M: Model + ?Sized>(
+    model: &M,
+    x: &[f64],
+    free: &[usize],
+    block_w: &[f64],
+    gram: bool,
+    spectral: bool,
+) -> Result<(Vec<f64>, Factor)> {
+    if gram {
+        let (r, g) = evaluate_gram(model, x, free, block_w)?;
+        Ok((
+            r,
+            factor_from_gram(g.as_ref(), model.n_residuals(), spectral)?,
+        ))
+    } else {
+        let (r, a) = evaluate(model, x, free, block_w)?;
+        Ok((r, factor(a, false)?))
+    }
+}
+
 /// Initial LM damping relative to `s_1²`.
 const MU0: f64 = 1e-6;
 
@@ -521,6 +575,9 @@ struct Ctx<'a, M: Model + ?Sized> {
     hi: Vec<f64>,
     bounded: bool,
     gram: bool,
+    /// Gram path with Cholesky steps: LM or Tikhonov, refusing rank deficiency (no subspace): the spectrum is
+    /// computed only at the start and at the solution.
+    fast: bool,
 }
 
 struct Inner {
@@ -553,28 +610,36 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
         }
     }
 
-    /// Evaluate and factor at `x`: columns are the free parameters not held at a bound.
+    /// Evaluate and factor at `x`: columns are the free parameters not held at a bound. The Gram path computes
+    /// the spectral part unless the solver is in its fast (Cholesky) mode.
     fn factor_at(&self, x: &[f64], block_w: &[f64]) -> Result<(Factor, Vec<usize>)> {
-        let (_, a) = evaluate(self.model, x, &self.free, block_w)?;
         let n = self.free.len();
-        if !self.bounded {
-            return Ok((factor(a, self.gram)?, (0..n).collect()));
+        let spectral = !self.fast;
+        if self.gram {
+            let (_, g) = evaluate_gram(self.model, x, &self.free, block_w)?;
+            let m = self.model.n_residuals();
+            let cols = self.inactive(x, |c| g[(c, n)]);
+            if cols.len() == n {
+                return Ok((factor_from_gram(g.as_ref(), m, spectral)?, cols));
+            }
+            let k = cols.len();
+            let idx = |j: usize| if j < k { cols[j] } else { n };
+            let sub = Mat::from_fn(k + 1, k + 1, |i, j| g[(idx(i), idx(j))]);
+            return Ok((factor_from_gram(sub.as_ref(), m, spectral)?, cols));
         }
-        let mut cols = Vec::with_capacity(n);
-        for (c, &k) in self.free.iter().enumerate() {
-            let grad: f64 = a
-                .col(c)
+        let (_, a) = evaluate(self.model, x, &self.free, block_w)?;
+        if !self.bounded {
+            return Ok((factor(a, false)?, (0..n).collect()));
+        }
+        let cols = self.inactive(x, |c| {
+            a.col(c)
                 .iter()
                 .zip(a.col(n).iter())
                 .map(|(p, q)| p * q)
-                .sum();
-            let active = (x[k] >= self.hi[c] && grad > 0.0) || (x[k] <= self.lo[c] && grad < 0.0);
-            if !active {
-                cols.push(c);
-            }
-        }
+                .sum()
+        });
         if cols.len() == n {
-            return Ok((factor(a, self.gram)?, cols));
+            return Ok((factor(a, false)?, cols));
         }
         let m = a.nrows();
         let sub = Mat::from_fn(m, cols.len() + 1, |i, j| {
@@ -584,7 +649,23 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                 a[(i, n)]
             }
         });
-        Ok((factor(sub, self.gram)?, cols))
+        Ok((factor(sub, false)?, cols))
+    }
+
+    /// The free columns not held at a bound; `grad(c)` is the `c`-th entry of `J_wᵀ r_w`.
+    fn inactive(&self, x: &[f64], grad: impl Fn(usize) -> f64) -> Vec<usize> {
+        let n = self.free.len();
+        if !self.bounded {
+            return (0..n).collect();
+        }
+        (0..n)
+            .filter(|&c| {
+                let k = self.free[c];
+                let g = grad(c);
+                let active = (x[k] >= self.hi[c] && g > 0.0) || (x[k] <= self.lo[c] && g < 0.0);
+                !active
+            })
+            .collect()
     }
 
     /// Iterate from `x0` with block weights `block_w`; `init` is the factorisation at `x0` if already known
@@ -614,42 +695,61 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                 last: (f, cols),
             });
         }
+        // μ₀ from the largest singular value (the spectrum at the start is computed in every mode).
+        f.ensure_spectral()?;
         let mut mu = MU0 * f.s_max() * f.s_max();
         let mut nu = 2.0;
         let mut rtrial = vec![0.0; model.n_residuals()];
+        // Fast mode: while steps still reduce the cost substantially, a trial point is evaluated with its
+        // Jacobian straight away (it is almost always accepted); near the optimum only its residuals.
+        let mut far = true;
         for it in 1..=o.max_iterations {
             let nsub = cols.len();
-            let tau = o.threshold.absolute(f.s_max(), nsub);
-            let rank = f.rank(tau);
-            if rank < nsub && !o.subspace {
-                return Err(self.rank_deficient(&f, &cols));
+            let mut ds = None;
+            if self.fast && f.n == nsub {
+                ds = match o.method {
+                    Method::Lm => f.lm_step_chol(mu),
+                    Method::Tikhonov {
+                        lambda,
+                        toward_nominal,
+                    } => {
+                        let z = toward_nominal.then(|| self.nominal_offset(&f, &cols, &x));
+                        f.tikhonov_step_chol(lambda, z.as_deref())
+                    }
+                    Method::Svd => None,
+                };
             }
-            if rank == 0 {
-                // Nothing the data can determine (e.g. every column zero): the start is the answer.
-                return Ok(Inner {
-                    x,
-                    iterations: it - 1,
-                    convergence: Convergence::SmallGradient,
-                    last: (f, cols),
-                });
-            }
-            let ds = match o.method {
-                Method::Lm => f.lm_step(rank, mu),
-                Method::Svd => f.gn_step(rank),
-                Method::Tikhonov {
-                    lambda,
-                    toward_nominal,
-                } => {
-                    let z: Option<Vec<f64>> = toward_nominal.then(|| {
-                        cols.iter()
-                            .enumerate()
-                            .map(|(j, &c)| {
-                                let k = self.free[c];
-                                f.scale[j] * (x[k] - self.nominal[c])
-                            })
-                            .collect()
-                    });
-                    f.tikhonov_step(rank, lambda, z.as_deref())
+            let ds = match ds {
+                Some(ds) => ds,
+                None => {
+                    // The spectral step: truncated to the identifiable rank (refusing a deficient one unless
+                    // `subspace`); also the fallback of a failed Cholesky.
+                    f.ensure_spectral()?;
+                    let tau = o.threshold.absolute(f.s_max(), nsub);
+                    let rank = f.rank(tau);
+                    if rank < nsub && !o.subspace {
+                        return Err(self.rank_deficient(&f, &cols));
+                    }
+                    if rank == 0 {
+                        // Nothing the data can determine (e.g. every column zero): the start is the answer.
+                        return Ok(Inner {
+                            x,
+                            iterations: it - 1,
+                            convergence: Convergence::SmallGradient,
+                            last: (f, cols),
+                        });
+                    }
+                    match o.method {
+                        Method::Lm => f.lm_step(rank, mu),
+                        Method::Svd => f.gn_step(rank),
+                        Method::Tikhonov {
+                            lambda,
+                            toward_nominal,
+                        } => {
+                            let z = toward_nominal.then(|| self.nominal_offset(&f, &cols, &x));
+                            f.tikhonov_step(rank, lambda, z.as_deref())
+                        }
+                    }
                 }
             };
             let mut xt = x.clone();
@@ -677,20 +777,37 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
             let pred = f.predicted_reduction(&ps);
             match o.method {
                 Method::Lm => {
-                    let trial = model
-                        .residuals(&xt, &mut rtrial)
-                        .map(|_| weighted_ss(&rtrial, &wrow));
-                    let ct = match trial {
-                        Ok(c) if c.is_finite() => c,
-                        _ => f64::INFINITY,
+                    let mut trial_factor = None;
+                    let ct = if self.fast && far && !small_step {
+                        match self.factor_at(&xt, block_w) {
+                            Ok(fc) if fc.0.rss.is_finite() => {
+                                let c = fc.0.rss;
+                                trial_factor = Some(fc);
+                                c
+                            }
+                            Ok(_) | Err(IdentifyError::NonFinite { .. }) => f64::INFINITY,
+                            Err(e) => return Err(e),
+                        }
+                    } else {
+                        match model
+                            .residuals(&xt, &mut rtrial)
+                            .map(|_| weighted_ss(&rtrial, &wrow))
+                        {
+                            Ok(c) if c.is_finite() => c,
+                            _ => f64::INFINITY,
+                        }
                     };
                     let actual = cost - ct;
                     let rho = if pred > 0.0 { actual / pred } else { -1.0 };
                     if rho > 1e-4 {
                         x = xt;
                         let old = cost;
-                        (f, cols) = self.factor_at(&x, block_w)?;
+                        (f, cols) = match trial_factor {
+                            Some(fc) => fc,
+                            None => self.factor_at(&x, block_w)?,
+                        };
                         cost = f.rss;
+                        far = actual > 1e-3 * old;
                         mu *= (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
                         nu = 2.0;
                         if let Some(c) = self.converged(&f, cost, old, actual, pred, small_step) {
@@ -702,6 +819,7 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                             });
                         }
                     } else {
+                        far = false;
                         if small_step || pred <= f64::EPSILON * cost {
                             return Ok(Inner {
                                 x,
@@ -752,6 +870,14 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
             iterations: o.max_iterations,
             residual_norm: cost.sqrt(),
         })
+    }
+
+    /// The scaled deviation from nominal `D (x − x_nominal)` of the columns `cols` (Tikhonov towards nominal).
+    fn nominal_offset(&self, f: &Factor, cols: &[usize], x: &[f64]) -> Vec<f64> {
+        cols.iter()
+            .enumerate()
+            .map(|(j, &c)| f.scale[j] * (x[self.free[c]] - self.nominal[c]))
+            .collect()
     }
 
     fn converged(
@@ -1007,6 +1133,11 @@ pub fn identify<M: Model + ?Sized>(model: &M, options: &Options) -> Result<Ident
             false,
         ),
     };
+    let gram = options.factorization.gram(
+        model.n_residuals(),
+        free.len(),
+        options.threshold.needs_accuracy(),
+    );
     let ctx = Ctx {
         model,
         opts: options,
@@ -1016,18 +1147,14 @@ pub fn identify<M: Model + ?Sized>(model: &M, options: &Options) -> Result<Ident
         lo,
         hi,
         bounded,
-        gram: options.factorization.gram(
-            model.n_residuals(),
-            free.len(),
-            options.threshold.needs_accuracy(),
-        ),
+        gram,
+        fast: gram && !options.subspace && !matches!(options.method, Method::Svd),
     };
     let nb = model.blocks().len();
     let ones = vec![1.0; nb];
 
     // Identifiability at the start (all free parameters, unit robust weights).
-    let (r0, a0) = evaluate(model, &x0, &free, &ones)?;
-    let f0 = factor(a0, ctx.gram)?;
+    let (r0, f0) = factor_cols(model, &x0, &free, &ones, ctx.gram, true)?;
     let before = from_factor(&f0, &names, options.threshold, options.weak_rtol);
     if !before.full_rank() && !options.subspace {
         return Err(ctx.rank_deficient(&f0, &(0..free.len()).collect::<Vec<_>>()));
@@ -1095,13 +1222,18 @@ pub fn identify<M: Model + ?Sized>(model: &M, options: &Options) -> Result<Ident
     x = inner.x.clone();
 
     // Analysis, covariance and statistics at the solution.
-    let mut rf = vec![0.0; model.n_residuals()];
-    model.residuals(&x, &mut rf)?;
-    let ff = match inner.last {
+    // `rr` holds the residuals at the solution.
+    let rf = rr;
+    let mut ff = match inner.last {
         (f, cols) if cols.len() == free.len() => f,
-        _ => factor(evaluate(model, &x, &free, &weights)?.1, ctx.gram)?,
+        _ => factor_cols(model, &x, &free, &weights, ctx.gram, true)?.1,
     };
+    ff.ensure_spectral()?;
     let after = from_factor(&ff, &names, options.threshold, options.weak_rtol);
+    if ctx.fast && !after.full_rank() {
+        // The fast path checks the rank at the start and here, at the solution.
+        return Err(ctx.rank_deficient(&ff, &(0..free.len()).collect::<Vec<_>>()));
+    }
     let n = free.len();
     let m = model.n_residuals();
     // Parameters held on a bound are not estimated by the data at the solution: the covariance is that of the other
@@ -1116,7 +1248,7 @@ pub fn identify<M: Model + ?Sized>(model: &M, options: &Options) -> Result<Ident
     } else {
         let sub: Vec<usize> = inactive.iter().map(|&c| free[c]).collect();
         let sub_names: Vec<String> = inactive.iter().map(|&c| names[c].clone()).collect();
-        let f = factor(evaluate(model, &x, &sub, &weights)?.1, ctx.gram)?;
+        let f = factor_cols(model, &x, &sub, &weights, ctx.gram, true)?.1;
         let a = from_factor(&f, &sub_names, options.threshold, options.weak_rtol);
         (f, a)
     };

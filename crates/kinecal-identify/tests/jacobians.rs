@@ -162,3 +162,116 @@ fn bad_inputs_are_errors() {
     };
     assert!(kinecal_identify::identify(&m, &opts).is_err());
 }
+
+/// `[WJ | Wr]ᵀ[WJ | Wr]` formed from the dense Jacobian (the trait's default path).
+fn dense_gram<M: Model>(
+    model: &M,
+    x: &[f64],
+    free: &[usize],
+    w: Option<&[f64]>,
+) -> (Mat<f64>, Vec<f64>) {
+    let m = model.n_residuals();
+    let mut a = Mat::<f64>::zeros(m, free.len() + 1);
+    let mut r = vec![0.0; m];
+    model
+        .jacobian(x, free, &mut r, a.as_mut().subcols_mut(0, free.len()))
+        .unwrap();
+    let mut g = Mat::<f64>::zeros(free.len() + 1, free.len() + 1);
+    kinecal_identify::model::gram_of(a.as_mut(), &r, w, g.as_mut()).unwrap();
+    (g, r)
+}
+
+fn assert_gram_eq(a: &Mat<f64>, b: &Mat<f64>) {
+    let scale = (0..a.nrows())
+        .map(|i| a[(i, i)].abs())
+        .fold(1e-300, f64::max);
+    for i in 0..a.nrows() {
+        for j in 0..a.ncols() {
+            assert!(
+                (a[(i, j)] - b[(i, j)]).abs() <= 1e-12 * scale,
+                "({i},{j}): {} vs {}",
+                a[(i, j)],
+                b[(i, j)]
+            );
+        }
+    }
+}
+
+/// The fused, chunked and parallel normal equations of the position and known-target models equal the Gram matrix
+/// of their dense Jacobian, with and without row weights, for sizes below one chunk, across chunk and task
+/// boundaries (128 and 1024 configurations) and with a partial SIMD group; and they do not depend on the thread count.
+#[test]
+fn fused_normal_equations_match_dense() {
+    let robot = kinecal_kinematics::builtin::load("kuka_kr6_r700_sixx").unwrap();
+    let mut rng = common::Rng::new(11);
+    for n in [1usize, 7, 128, 131, 1024, 2500] {
+        let q: Vec<f64> = (0..6 * n).map(|_| rng.range(-2.0, 2.0)).collect();
+        let p: Vec<f64> = common::positions(&robot, &q)
+            .iter()
+            .map(|v| v + 1e-3 * rng.normal())
+            .collect();
+        let w: Vec<f64> = (0..3 * n).map(|_| rng.range(0.5, 2.0)).collect();
+        let model = PositionModel::new(&robot, &q, &p).unwrap();
+        let x: Vec<f64> = model.parameters().iter().map(|p| p.value + 1e-4).collect();
+        let free: Vec<usize> = (0..x.len()).step_by(2).collect();
+        for wt in [None, Some(&w[..])] {
+            let (g0, r0) = dense_gram(&model, &x, &free, wt);
+            let mut g = Mat::<f64>::zeros(free.len() + 1, free.len() + 1);
+            let mut r = vec![0.0; 3 * n];
+            model
+                .normal_equations(&x, &free, wt, &mut r, g.as_mut())
+                .unwrap();
+            assert_gram_eq(&g, &g0);
+            assert_eq!(r, r0);
+            let one = rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .unwrap();
+            let mut g1 = Mat::<f64>::zeros(free.len() + 1, free.len() + 1);
+            one.install(|| model.normal_equations(&x, &free, wt, &mut r, g1.as_mut()))
+                .unwrap();
+            assert_eq!(g1, g, "thread count changed the result (n = {n})");
+        }
+        // Known targets: the same fused path; with free target coordinates, the generic one.
+        let targets: Vec<usize> = (0..n).map(|i| i % 3).collect();
+        let txyz: Vec<f64> = (0..9).map(|_| rng.range(-0.5, 0.5)).collect();
+        let tm = TargetModel::new(&robot, &q, &targets, &txyz).unwrap();
+        let xt: Vec<f64> = tm.parameters().iter().map(|p| p.value).collect();
+        for free in [
+            (0..robot.parameters().len()).collect::<Vec<_>>(),
+            (0..xt.len()).collect(),
+        ] {
+            let (g0, r0) = dense_gram(&tm, &xt, &free, Some(&w));
+            let mut g = Mat::<f64>::zeros(free.len() + 1, free.len() + 1);
+            let mut r = vec![0.0; 3 * n];
+            tm.normal_equations(&xt, &free, Some(&w), &mut r, g.as_mut())
+                .unwrap();
+            assert_gram_eq(&g, &g0);
+            assert_eq!(r, r0);
+        }
+    }
+}
+
+/// Wrong sizes are typed errors, not panics.
+#[test]
+fn normal_equations_shape_errors() {
+    let robot = kinecal_kinematics::builtin::load("kuka_kr6_r700_sixx").unwrap();
+    let q = vec![0.1; 12];
+    let p = common::positions(&robot, &q);
+    let model = PositionModel::new(&robot, &q, &p).unwrap();
+    let x: Vec<f64> = model.parameters().iter().map(|p| p.value).collect();
+    let mut r = vec![0.0; 6];
+    let mut g = Mat::<f64>::zeros(3, 3);
+    assert!(model
+        .normal_equations(&x, &[0, 1, 2], None, &mut r, g.as_mut())
+        .is_err());
+    assert!(model
+        .normal_equations(&x, &[0, 1], Some(&[1.0; 5]), &mut r, g.as_mut())
+        .is_err());
+    assert!(model
+        .normal_equations(&x, &[0, 0], None, &mut r, g.as_mut())
+        .is_err());
+    assert!(model
+        .normal_equations(&x, &[0, 1], None, &mut r, g.as_mut())
+        .is_ok());
+}

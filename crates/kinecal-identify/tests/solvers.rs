@@ -155,18 +155,35 @@ fn all_solvers_same_optimum() {
     }
 }
 
-/// LM with bounds |x − nominal| ≤ e: with e at half the true deviation for three parameters, the result respects
-/// every bound, reports those on a bound, and has a cost no lower than the unbounded optimum.
+/// LM with bounds |x − nominal| ≤ e. One bound at half the unbounded estimate's deviation: the (locally convex)
+/// problem's optimum lies on it. Three such bounds: the result respects every bound, at least one is active (the
+/// others may be satisfied by correlated parameters compensating), each reported one is on its bound, and the cost
+/// is no lower than the unbounded optimum.
 #[test]
 fn bounds_are_respected() {
     let s = setup(4);
     let model = PositionModel::new(&s.nominal, &s.q, &s.p).unwrap();
     let free_lm = identify(&model, &Options::default()).unwrap();
     let nom = s.nominal.values();
+    let half = |k: usize| 0.5 * (free_lm.x[k] - nom[k]).abs();
+    let k0 = free_lm.free[0];
+    let mut one = vec![f64::INFINITY; nom.len()];
+    one[k0] = half(k0);
+    let res1 = identify(
+        &model,
+        &Options {
+            bounds: Some(one),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(res1.active_bounds, vec![res1.parameters[k0].name.clone()]);
+    assert!(((res1.x[k0] - nom[k0]).abs() - half(k0)).abs() <= 1e-15 * (1.0 + nom[k0].abs()));
+
     let mut bounds = vec![f64::INFINITY; nom.len()];
     let mut limited = Vec::new();
     for &k in free_lm.free.iter().take(3) {
-        bounds[k] = 0.5 * (s.truth[k] - nom[k]).abs();
+        bounds[k] = half(k);
         limited.push(free_lm.parameters[k].name.clone());
     }
     let res = identify(
@@ -184,12 +201,15 @@ fn bounds_are_respected() {
             res.parameters[k].name
         );
     }
-    for n in &limited {
+    assert!(!res.active_bounds.is_empty());
+    for n in &res.active_bounds {
         assert!(
-            res.active_bounds.contains(n),
-            "{n} not reported at bound: {:?}",
+            limited.contains(n),
+            "{n} reported at bound: {:?}",
             res.active_bounds
         );
+        let k = s.nominal.param_index(n).unwrap();
+        assert!(((res.x[k] - nom[k]).abs() - bounds[k]).abs() <= 1e-15 * (1.0 + nom[k].abs()));
     }
     // A parameter held on its bound is not estimated by the data: no standard error, NaN covariance; the others
     // still have theirs.

@@ -5,7 +5,8 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use kinecal_kinematics::eval::{
-    fk_batch, identification_jacobian_batch, positions_batch, JacobianKind, Program, Span,
+    fk_batch, identification_jacobian_batch, identification_jacobian_blocked, positions_batch,
+    JacobianKind, Program, Span,
 };
 use kinecal_kinematics::{builtin, Robot};
 use std::hint::black_box;
@@ -73,6 +74,23 @@ fn bench_n(c: &mut Criterion, n: usize) {
             .unwrap()
         })
     });
+    // The same values in the column-blocked layout the identification engine consumes (contiguous SIMD stores).
+    g.bench_function(
+        BenchmarkId::new("fk_position_jacobian_3x31_blocked", n),
+        |b| {
+            b.iter(|| {
+                identification_jacobian_blocked(
+                    &jprog,
+                    black_box(&q),
+                    JacobianKind::Position,
+                    &mut jac,
+                    3 * n,
+                    None,
+                )
+                .unwrap()
+            })
+        },
+    );
     let mut jac6 = vec![0.0; 6 * cols.len() * n];
     g.bench_function(BenchmarkId::new("fk_pose_jacobian_6x31", n), |b| {
         b.iter(|| {

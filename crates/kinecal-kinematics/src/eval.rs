@@ -329,6 +329,39 @@ impl Program {
     /// # Errors
     /// [`KinematicsError::InvalidModel`] for a parameter index out of range or listed twice.
     pub fn new(robot: &Robot, span: Span, columns: &[usize]) -> Result<Program> {
+        Program::build(robot, &robot.values(), span, columns)
+    }
+
+    /// [`Program::new`] for the robot with the parameter values `values` (one per parameter, SI units) instead of
+    /// its own: what an identification loop evaluates at every trial point, without copying the robot.
+    ///
+    /// # Errors
+    /// As [`Program::new`]; [`KinematicsError::ShapeMismatch`] or [`KinematicsError::NonFinite`] for `values`.
+    pub fn with_values(
+        robot: &Robot,
+        values: &[f64],
+        span: Span,
+        columns: &[usize],
+    ) -> Result<Program> {
+        let np = robot.parameters().len();
+        if values.len() != np {
+            return Err(shape(
+                "values",
+                format!("length {np} (one per parameter)"),
+                values.len().to_string(),
+            ));
+        }
+        if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+            return Err(KinematicsError::NonFinite {
+                what: "values".into(),
+                location: format!("parameter `{}`", robot.parameters()[k].name),
+                value: values[k],
+            });
+        }
+        Program::build(robot, values, span, columns)
+    }
+
+    fn build(robot: &Robot, values: &[f64], span: Span, columns: &[usize]) -> Result<Program> {
         let np = robot.parameters().len();
         let mut col_of = vec![NONE; np];
         for (k, &p) in columns.iter().enumerate() {
@@ -345,7 +378,6 @@ impl Program {
             }
             col_of[p] = k as u32;
         }
-        let values = robot.values();
         let elems = robot.elements();
         let start = if span.base { 0 } else { robot.base_end() };
         let end = if span.tool {
@@ -808,6 +840,100 @@ pub fn identification_jacobian_batch(
         program.columns(&f, &ws.rec, |j| qi[j], kind, |r, c, v| out[r * m + c] = v);
         if let Some(p) = poses.as_deref_mut() {
             p[16 * i..16 * i + 16].copy_from_slice(&f.to_matrix_row_major());
+        }
+        i += 1;
+    }
+    Ok(())
+}
+
+/// Batch identification Jacobian in the *column-blocked* layout, for consumers that reduce over configurations
+/// (normal equations, information matrices, observability indices): the value for configuration `i`, row component
+/// `k` (`0..kind.rows()`, `[dp; dω]`) and column `c` is at `jac[c · ld + k · n + i]`. Each column is contiguous
+/// (`ld ≥ rows·n` apart) and holds all x components, then all y components, and so on: the rows of
+/// [`identification_jacobian_batch`] permuted, the same values bit for bit. With SIMD lanes running over
+/// configurations, every output is one contiguous vector store, which makes this the fastest layout to write.
+///
+/// If given, `positions` receives the end-frame origins in the same layout (`positions[k · n + i]`, length `3n`).
+///
+/// # Errors
+/// As [`fk_batch`]; [`KinematicsError::ShapeMismatch`] for `ld < rows·n`, a `jac` shorter than
+/// `(m − 1)·ld + rows·n`, or `positions` not of length `3n`.
+pub fn identification_jacobian_blocked(
+    program: &Program,
+    q: &[f64],
+    kind: JacobianKind,
+    jac: &mut [f64],
+    ld: usize,
+    mut positions: Option<&mut [f64]>,
+) -> Result<()> {
+    let nj = program.n_joints;
+    let n = check_joints(q, nj)?;
+    let m = program.n_cols;
+    let rows = kind.rows();
+    if ld < rows * n {
+        return Err(shape(
+            "ld",
+            format!("≥ {rows}·{n} (rows × configurations)"),
+            ld.to_string(),
+        ));
+    }
+    let need = if m == 0 { 0 } else { (m - 1) * ld + rows * n };
+    if jac.len() < need {
+        return Err(shape(
+            "jac",
+            format!("length ≥ {need} ({m} columns, leading dimension {ld})"),
+            jac.len().to_string(),
+        ));
+    }
+    if let Some(p) = positions.as_deref() {
+        if p.len() != 3 * n {
+            return Err(shape(
+                "positions",
+                format!("length 3 × {n}"),
+                p.len().to_string(),
+            ));
+        }
+    }
+    let mut ws = Workspace::new(program);
+    let groups = q.chunks_exact(JAC_LANES * nj);
+    let rest = groups.remainder();
+    let mut i = 0;
+    for g in groups {
+        for j in 0..nj {
+            ws.q4j[j] = V4::from(std::array::from_fn::<f64, JAC_LANES, _>(|l| g[l * nj + j]));
+        }
+        let f = program.run::<V4, true>(&ws.q4j[..nj], &mut ws.rec4);
+        let q4 = &ws.q4j;
+        program.columns(
+            &f,
+            &ws.rec4,
+            |j| q4[j],
+            kind,
+            |r, c, v| {
+                let o = c * ld + r * n + i;
+                jac[o..o + JAC_LANES].copy_from_slice(&v.to_array());
+            },
+        );
+        if let Some(p) = positions.as_deref_mut() {
+            for (k, t) in f.t.iter().enumerate() {
+                p[k * n + i..k * n + i + JAC_LANES].copy_from_slice(&t.to_array());
+            }
+        }
+        i += JAC_LANES;
+    }
+    for qi in rest.chunks_exact(nj) {
+        let f = program.run::<f64, true>(qi, &mut ws.rec);
+        program.columns(
+            &f,
+            &ws.rec,
+            |j| qi[j],
+            kind,
+            |r, c, v| jac[c * ld + r * n + i] = v,
+        );
+        if let Some(p) = positions.as_deref_mut() {
+            for (k, t) in f.t.iter().enumerate() {
+                p[k * n + i] = *t;
+            }
         }
         i += 1;
     }

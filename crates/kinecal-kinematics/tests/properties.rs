@@ -4,8 +4,8 @@
 #![allow(clippy::unwrap_used, missing_docs)]
 
 use kinecal_kinematics::eval::{
-    self, fk_batch, identification_jacobian_batch, joint_jacobian_batch, positions_batch,
-    JacobianKind, Program, Span,
+    self, fk_batch, identification_jacobian_batch, identification_jacobian_blocked,
+    joint_jacobian_batch, positions_batch, JacobianKind, Program, Span,
 };
 use kinecal_kinematics::testing::{
     fd_identification_jacobian, fd_joint_jacobian, max_rel_col_error, reference_fk,
@@ -69,6 +69,43 @@ proptest! {
             let err = max_rel_col_error(an, &fd, 6, m);
             prop_assert!(err <= 1e-7, "relative error {err}");
             prop_assert_eq!(&jac3[3 * m * i..3 * m * (i + 1)], &an[..3 * m]);
+        }
+    }
+
+    /// The column-blocked layout holds the row-major batch Jacobian's values, bit for bit, permuted as documented,
+    /// with padding between columns untouched; positions agree with `positions_batch`.
+    #[test]
+    fn blocked_jacobian_is_the_batch_jacobian_permuted(rq in robot_and_joints(N)) {
+        let (robot, q) = rq;
+        let np = robot.parameters().len();
+        let cols: Vec<usize> = (0..np).rev().step_by(2).collect();
+        let m = cols.len();
+        let prog = Program::new(&robot, Span::default(), &cols).unwrap();
+        for kind in [JacobianKind::Position, JacobianKind::Pose] {
+            let rows = kind.rows();
+            let mut jac = vec![0.0; rows * m * N];
+            identification_jacobian_batch(&prog, &q, kind, &mut jac, None).unwrap();
+            let ld = rows * N + 3;
+            let mut blk = vec![f64::NAN; (m - 1) * ld + rows * N];
+            let mut pos = vec![0.0; 3 * N];
+            identification_jacobian_blocked(&prog, &q, kind, &mut blk, ld, Some(&mut pos)).unwrap();
+            for c in 0..m {
+                for k in 0..rows {
+                    for i in 0..N {
+                        prop_assert_eq!(blk[c * ld + k * N + i].to_bits(), jac[(rows * i + k) * m + c].to_bits());
+                    }
+                }
+                if c + 1 < m {
+                    prop_assert!(blk[c * ld + rows * N..(c + 1) * ld].iter().all(|v| v.is_nan()));
+                }
+            }
+            let mut p = vec![0.0; 3 * N];
+            positions_batch(&Program::new(&robot, Span::default(), &[]).unwrap(), &q, &mut p).unwrap();
+            for i in 0..N {
+                for k in 0..3 {
+                    prop_assert!((pos[k * N + i] - p[3 * i + k]).abs() < 1e-14);
+                }
+            }
         }
     }
 
