@@ -441,6 +441,30 @@ impl Factor {
         out.iter().all(|v| v.is_finite()).then_some(out)
     }
 
+    /// `s_1²`, the largest eigenvalue of `J_sᵀJ_s`: exact once spectral, else 30 power iterations on `G_s`
+    /// (relative error well below the needs of an initial damping).
+    pub fn s_max_sq_estimate(&self) -> f64 {
+        if self.spectral {
+            return self.s_max() * self.s_max();
+        }
+        let n = self.n;
+        let mut v: Vec<f64> = (0..n).map(|i| 1.0 + 0.01 * i as f64).collect();
+        let mut lam = 0.0;
+        for _ in 0..30 {
+            let w: Vec<f64> = (0..n)
+                .map(|i| (0..n).map(|j| self.gs[(i, j)] * v[j]).sum())
+                .collect();
+            let nw = w.iter().map(|a| a * a).sum::<f64>().sqrt();
+            let nv = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+            if nw == 0.0 || nv == 0.0 {
+                return 0.0;
+            }
+            lam = nw / nv;
+            v = w.iter().map(|a| a / nw).collect();
+        }
+        lam
+    }
+
     /// Largest singular value.
     pub fn s_max(&self) -> f64 {
         self.s.first().copied().unwrap_or(0.0)

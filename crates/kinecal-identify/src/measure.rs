@@ -146,6 +146,7 @@ impl Chain {
             let mut g = Mat::<f64>::zeros(k + 1, k + 1);
             let mut a = vec![0.0; ld * (k + 1)];
             let mut pos = vec![0.0; ld];
+            let mut wb = vec![0.0; if row_weights.is_some() { ld } else { 0 }];
             let mut c0 = 0;
             while c0 < nt {
                 let len = (ld / 3).min(nt - c0);
@@ -169,12 +170,16 @@ impl Chain {
                     }
                 }
                 if let Some(w) = row_weights {
+                    // The chunk's weights in the blocked row order, then contiguous column products.
                     let wt = &w[3 * first..3 * (first + len)];
+                    for i in 0..len {
+                        for d in 0..3 {
+                            wb[d * len + i] = wt[3 * i + d];
+                        }
+                    }
                     for col in ja.chunks_exact_mut(ld).chain(std::iter::once(&mut ra[..])) {
-                        for i in 0..len {
-                            for d in 0..3 {
-                                col[d * len + i] *= wt[3 * i + d];
-                            }
+                        for (v, wi) in col[..rows].iter_mut().zip(&wb[..rows]) {
+                            *v *= wi;
                         }
                     }
                 }

@@ -341,6 +341,8 @@ pub struct Identification {
     pub loss: Loss,
     /// Final robust weight of each block (1 for the squared loss).
     pub weights: Vec<f64>,
+    /// Residuals `measured − predicted` at the solution (unweighted, one per model row).
+    pub residuals: Vec<f64>,
     /// Robust per-row scale (σ units) at the end.
     pub robust_scale: f64,
     /// Blocks flagged as outliers (indices into `Model::blocks`); robust losses only.
@@ -584,7 +586,8 @@ struct Inner {
     x: Vec<f64>,
     iterations: usize,
     convergence: Convergence,
-    /// The factorisation at `x` and its columns.
+    /// The factorisation at `x` (at the previous iterate when the last step was below the step tolerance) and its
+    /// columns.
     last: (Factor, Vec<usize>),
 }
 
@@ -695,9 +698,8 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                 last: (f, cols),
             });
         }
-        // μ₀ from the largest singular value (the spectrum at the start is computed in every mode).
-        f.ensure_spectral()?;
-        let mut mu = MU0 * f.s_max() * f.s_max();
+        // μ₀ from the largest singular value.
+        let mut mu = MU0 * f.s_max_sq_estimate();
         let mut nu = 2.0;
         let mut rtrial = vec![0.0; model.n_residuals()];
         // Fast mode: while steps still reduce the cost substantially, a trial point is evaluated with its
@@ -802,6 +804,18 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                     if rho > 1e-4 {
                         x = xt;
                         let old = cost;
+                        if self.fast && trial_factor.is_none() && small_step {
+                            // Converged on the step test: the normal equations at the previous iterate serve at
+                            // this one (the parameters moved by less than `xtol`, relative); only the residual sum
+                            // of squares is updated.
+                            f.rss = ct;
+                            return Ok(Inner {
+                                x,
+                                iterations: it,
+                                convergence: Convergence::SmallStep,
+                                last: (f, cols),
+                            });
+                        }
                         (f, cols) = match trial_factor {
                             Some(fc) => fc,
                             None => self.factor_at(&x, block_w)?,
@@ -1153,20 +1167,52 @@ pub fn identify<M: Model + ?Sized>(model: &M, options: &Options) -> Result<Ident
     let nb = model.blocks().len();
     let ones = vec![1.0; nb];
 
-    // Identifiability at the start (all free parameters, unit robust weights).
-    let (r0, f0) = factor_cols(model, &x0, &free, &ones, ctx.gram, true)?;
-    let before = from_factor(&f0, &names, options.threshold, options.weak_rtol);
+    // Identifiability at the start (all free parameters, unit robust weights). In the fast mode its spectrum is
+    // computed on another thread while the first iterations run (they do not need it); a problem it finds rank
+    // deficient is refused all the same.
+    let all_cols: Vec<usize> = (0..free.len()).collect();
+    let (r0, f0) = factor_cols(model, &x0, &free, &ones, ctx.gram, !ctx.fast)?;
+    let analyse_start = |mut f: Factor| -> Result<(Identifiability, Factor)> {
+        f.ensure_spectral()?;
+        Ok((
+            from_factor(&f, &names, options.threshold, options.weak_rtol),
+            f,
+        ))
+    };
+    let mut weights = ones.clone();
+    let mut x = x0.clone();
+    let (start, first) = if ctx.fast {
+        let mut start = None;
+        let f0c = f0.clone();
+        let first = rayon::in_place_scope(|s| {
+            s.spawn(|_| start = Some(analyse_start(f0c)));
+            ctx.run(&x, &weights, Some((f0, all_cols.clone())))
+        });
+        let start = start.unwrap_or_else(|| {
+            Err(IdentifyError::Linalg {
+                what: "identifiability at the start".into(),
+                reason: "the analysis did not run".into(),
+            })
+        });
+        (start?, first)
+    } else {
+        let start = analyse_start(f0)?;
+        if !start.0.full_rank() && !options.subspace {
+            return Err(ctx.rank_deficient(&start.1, &all_cols));
+        }
+        let first = ctx.run(&x, &weights, Some((start.1.clone(), all_cols.clone())));
+        (start, first)
+    };
+    let (before, f0) = start;
     if !before.full_rank() && !options.subspace {
-        return Err(ctx.rank_deficient(&f0, &(0..free.len()).collect::<Vec<_>>()));
+        return Err(ctx.rank_deficient(&f0, &all_cols));
     }
     let residuals_before = stats_of(model, &r0);
 
     // Solve, reweighting for robust losses.
-    let mut weights = ones.clone();
-    let mut x = x0.clone();
     let mut iterations = 0;
     let mut reweightings = 0;
-    let mut inner = ctx.run(&x, &weights, Some((f0.clone(), (0..free.len()).collect())))?;
+    let mut inner = first?;
     iterations += inner.iterations;
     let mut rr = vec![0.0; model.n_residuals()];
     model.residuals(&inner.x, &mut rr)?;
@@ -1316,6 +1362,7 @@ pub fn identify<M: Model + ?Sized>(model: &M, options: &Options) -> Result<Ident
         after.combinations()
     };
     let residuals_after = stats_of(model, &rf);
+    let residuals = rf;
     let mut message = format!(
         "converged ({:?}) after {} iterations{} with {:?}; rank {} of {} free parameters, {} equations",
         inner.convergence,
@@ -1373,6 +1420,7 @@ pub fn identify<M: Model + ?Sized>(model: &M, options: &Options) -> Result<Ident
         method: options.method,
         loss: options.loss,
         weights,
+        residuals,
         robust_scale: scale,
         outliers,
         active_bounds,
