@@ -122,7 +122,7 @@ macro_rules! simd_sin_cos {
             let ps = T::splat(1.589_623_015_765_465_7e-10)
                 .mul_add(r2, T::splat(-2.505_074_776_285_780_7e-8))
                 .mul_add(r2, T::splat(2.755_731_362_138_572_5e-6))
-                .mul_add(r2, T::splat(-1.984_126_982_958_953_9e-4))
+                .mul_add(r2, T::splat(-0.0001984126982958954))
                 .mul_add(r2, T::splat(8.333_333_333_322_118e-3))
                 .mul_add(r2, T::splat(-1.666_666_666_666_663e-1));
             let pc = T::splat(-1.135_853_652_138_768_2e-11)
@@ -1091,7 +1091,7 @@ mod sin_cos_tests {
             xs.extend([b, b.next_up(), b.next_down(), b + 1e-9, b - 1e-9]);
         }
         xs.extend([0.0, -0.0, 1e-300, -1e-300, 5e5, -7.3e5, 2e6, -3e7, 1e12]);
-        while xs.len() % 8 != 0 {
+        while !xs.len().is_multiple_of(8) {
             xs.push(0.1);
         }
         let mut worst = 0.0f64;
