@@ -433,8 +433,6 @@ def calibrate(
     args = _data_args(robot, data, "data")
     names = robot.parameter_names
     free_idx = None if free is None else robot.select(free)
-    identified = set(robot.identify)
-    free_set = set(free_idx if free_idx is not None else [i for i, n in enumerate(names) if n in identified])
     if method not in ("lm", "svd", "tikhonov"):
         raise DataError(f'`method` must be "lm", "svd" or "tikhonov", got {method!r}')
     if loss not in ("squared", "huber", "l1"):
@@ -451,6 +449,8 @@ def calibrate(
             raise DataError(f"`{nm}` must be a positive number, got {val!r}")
     bvec = None
     if bounds is not None:
+        mask = robot._r.identify_mask
+        free_set = set(free_idx if free_idx is not None else [i for i, f in enumerate(mask) if f])
         index = {n: i for i, n in enumerate(names)}
         bvec = np.full(len(names), np.inf)
         for k, v in bounds.items():
@@ -483,7 +483,7 @@ def calibrate(
     }
     raw = _core.identify(robot._r, **args, **options)
     x = np.asarray(raw["x"], dtype=float)
-    calibrated = robot.with_values(x)
+    calibrated = Robot(robot._r.with_values(x))  # finite by construction: no re-validation
     extra: dict[str, Any] = {}
     vb = va = vob = voa = None
     if validate is not None:

@@ -441,26 +441,34 @@ impl Factor {
         out.iter().all(|v| v.is_finite()).then_some(out)
     }
 
-    /// `s_1²`, the largest eigenvalue of `J_sᵀJ_s`: exact once spectral, else 30 power iterations on `G_s`
-    /// (relative error well below the needs of an initial damping).
+    /// `s_1²`, the largest eigenvalue of `J_sᵀJ_s`: exact once spectral, else by 20 power iterations on `G_s`
+    /// (ample for an initial damping; no spectrum needed).
     pub fn s_max_sq_estimate(&self) -> f64 {
         if self.spectral {
             return self.s_max() * self.s_max();
         }
         let n = self.n;
         let mut v: Vec<f64> = (0..n).map(|i| 1.0 + 0.01 * i as f64).collect();
+        let mut w = vec![0.0; n];
         let mut lam = 0.0;
-        for _ in 0..30 {
-            let w: Vec<f64> = (0..n)
-                .map(|i| (0..n).map(|j| self.gs[(i, j)] * v[j]).sum())
-                .collect();
-            let nw = w.iter().map(|a| a * a).sum::<f64>().sqrt();
+        for _ in 0..20 {
             let nv = v.iter().map(|a| a * a).sum::<f64>().sqrt();
-            if nw == 0.0 || nv == 0.0 {
+            if nv == 0.0 {
                 return 0.0;
             }
-            lam = nw / nv;
-            v = w.iter().map(|a| a / nw).collect();
+            for (j, wj) in w.iter_mut().enumerate() {
+                // G_s is symmetric: column j is row j, contiguous.
+                *wj = self
+                    .gs
+                    .col(j)
+                    .iter()
+                    .zip(&v)
+                    .map(|(g, x)| g * x)
+                    .sum::<f64>()
+                    / nv;
+            }
+            lam = w.iter().map(|a| a * a).sum::<f64>().sqrt();
+            std::mem::swap(&mut v, &mut w);
         }
         lam
     }

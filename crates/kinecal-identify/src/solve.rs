@@ -22,7 +22,8 @@
 //! * **LM** (default): `δ_s = Σ_{i≤r} v_i s_i g_i / (s_i² + μ)`: Marquardt's diagonal scaling, since `μ I` in the
 //!   scaled space is `μ diag(JᵀJ)` in parameter space. Steps are accepted when the actual reduction of the weighted
 //!   sum of squares is more than 10⁻⁴ of the predicted one; μ is updated by Nielsen's rule
-//!   (`μ ← μ·max(1/3, 1 − (2ρ − 1)³)` on success, `μ ← μ·ν, ν ← 2ν` on failure), `μ₀ = 10⁻⁶ s_1²` (calibration starts close to the answer).
+//!   (`μ ← μ·max(1/3, 1 − (2ρ − 1)³)` on success, `μ ← μ·ν, ν ← 2ν` on failure), `μ₀ = 10⁻⁶ s_1²` (calibration starts
+//!   close to the answer).
 //! * **Tikhonov** (seed 001 eq. 11–12): `δ_s = (J_sᵀJ_s + λI)⁻¹(J_sᵀ r_w − λ z)` with fixed λ (relative to the unit
 //!   columns) and `z = D (x − x_nominal)` when pulling towards nominal, else `z = 0` (then the fixed point is the
 //!   ordinary least-squares optimum and λ only damps the steps); every step is taken.
@@ -698,7 +699,6 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                 last: (f, cols),
             });
         }
-        // μ₀ from the largest singular value.
         let mut mu = MU0 * f.s_max_sq_estimate();
         let mut nu = 2.0;
         let mut rtrial = vec![0.0; model.n_residuals()];
@@ -1167,46 +1167,16 @@ pub fn identify<M: Model + ?Sized>(model: &M, options: &Options) -> Result<Ident
     let nb = model.blocks().len();
     let ones = vec![1.0; nb];
 
-    // Identifiability at the start (all free parameters, unit robust weights). In the fast mode its spectrum is
-    // computed on another thread while the first iterations run (they do not need it); a problem it finds rank
-    // deficient is refused all the same.
+    // Identifiability at the start (all free parameters, unit robust weights).
     let all_cols: Vec<usize> = (0..free.len()).collect();
-    let (r0, f0) = factor_cols(model, &x0, &free, &ones, ctx.gram, !ctx.fast)?;
-    let analyse_start = |mut f: Factor| -> Result<(Identifiability, Factor)> {
-        f.ensure_spectral()?;
-        Ok((
-            from_factor(&f, &names, options.threshold, options.weak_rtol),
-            f,
-        ))
-    };
-    let mut weights = ones.clone();
-    let mut x = x0.clone();
-    let (start, first) = if ctx.fast {
-        let mut start = None;
-        let f0c = f0.clone();
-        let first = rayon::in_place_scope(|s| {
-            s.spawn(|_| start = Some(analyse_start(f0c)));
-            ctx.run(&x, &weights, Some((f0, all_cols.clone())))
-        });
-        let start = start.unwrap_or_else(|| {
-            Err(IdentifyError::Linalg {
-                what: "identifiability at the start".into(),
-                reason: "the analysis did not run".into(),
-            })
-        });
-        (start?, first)
-    } else {
-        let start = analyse_start(f0)?;
-        if !start.0.full_rank() && !options.subspace {
-            return Err(ctx.rank_deficient(&start.1, &all_cols));
-        }
-        let first = ctx.run(&x, &weights, Some((start.1.clone(), all_cols.clone())));
-        (start, first)
-    };
-    let (before, f0) = start;
+    let (r0, f0) = factor_cols(model, &x0, &free, &ones, ctx.gram, true)?;
+    let before = from_factor(&f0, &names, options.threshold, options.weak_rtol);
     if !before.full_rank() && !options.subspace {
         return Err(ctx.rank_deficient(&f0, &all_cols));
     }
+    let mut weights = ones.clone();
+    let mut x = x0.clone();
+    let first = ctx.run(&x, &weights, Some((f0.clone(), all_cols.clone())));
     let residuals_before = stats_of(model, &r0);
 
     // Solve, reweighting for robust losses.

@@ -340,14 +340,14 @@ pub fn identify<'py>(
     };
     let (res, resid, jac) = detached(py, || {
         let model = build(r, &d, sigma_orientation, sigma_position)?;
-        let res = run_identify(&*model, &options)?;
-        let mut resid = vec![0.0; model.n_residuals()];
+        let mut res = run_identify(&*model, &options)?;
+        let resid = std::mem::take(&mut res.residuals);
         let jac = if return_jacobian {
             let mut j = Mat::zeros(model.n_residuals(), res.free.len());
-            model.jacobian(&res.x, &res.free, &mut resid, j.as_mut())?;
+            let mut r = vec![0.0; model.n_residuals()];
+            model.jacobian(&res.x, &res.free, &mut r, j.as_mut())?;
             Some(j)
         } else {
-            model.residuals(&res.x, &mut resid)?;
             None
         };
         Ok::<_, IdentifyError>((res, resid, jac))
@@ -413,7 +413,6 @@ pub fn identify<'py>(
     )?;
     out.set_item("outliers", PyList::new(py, res.outliers.clone())?)?;
     out.set_item("active_bounds", res.active_bounds.clone())?;
-    out.set_item("report", res.report())?;
     out.set_item("residuals", PyArray1::from_vec(py, resid))?;
     out.set_item(
         "jac",
