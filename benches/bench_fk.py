@@ -10,17 +10,25 @@ configurations (uniform inside the joint limits, fixed seed), one run. Three tas
   regressor (6 x 6(njoints) derivative of the frame pose w.r.t. all joint placements), computed per configuration.
 
 kinecal is timed through its public Python API, so its times include input conversion and output allocation.
-Pinocchio is timed as a Python user writes it: a per-configuration loop, results stored into a preallocated array.
+kinecal runs large batches in parallel on rayon's thread pool (``RAYON_NUM_THREADS`` threads, default the usable
+logical CPUs): it is timed twice, each time in a fresh subprocess (the pool size is fixed per process), with the
+thread count of this process and with ``RAYON_NUM_THREADS=1``; both subprocesses set ``OPENBLAS_NUM_THREADS=1`` so
+that numpy's idle BLAS threads, which busy-wait after start-up and after BLAS calls, do not compete for its cores.
+Pinocchio is timed as a Python user writes it: a per-configuration loop, results stored into a preallocated array,
+one thread.
 
-Run: ``python benches/bench_fk.py [--n N] [--quick]``.
+Run: ``python benches/bench_fk.py [--n N] [--repeats R] [--quick]``; ``RAYON_NUM_THREADS=k python
+benches/bench_fk.py`` times kinecal with k threads (and 1).
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import os
 import platform
+import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -259,9 +267,16 @@ def pinocchio_tasks(robot: kinecal.Robot) -> dict[str, Callable[[FloatArray], ob
 
 
 # ----------------------------------------------------------------------------- timing
+WARMUP_S = 0.2
+
+
 def best_time(fn: Callable[[], object], repeats: int) -> float:
-    """Best wall time (s) of ``repeats`` calls after one warm-up call."""
+    """Best wall time (s) of ``repeats`` calls after warming up: calls for ``WARMUP_S`` seconds (at least one), so
+    that idle cores of a virtual or power-managed machine are awake and clocked up before timing starts."""
+    t_end = time.perf_counter() + WARMUP_S
     fn()
+    while time.perf_counter() < t_end:
+        fn()
     best = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -304,14 +319,61 @@ def machine_lines() -> list[str]:
     return lines
 
 
+def usable_cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def rayon_threads() -> tuple[int, str]:
+    """Size of rayon's global pool in this process and where it comes from (rayon's own rule: a positive
+    ``RAYON_NUM_THREADS``, else the available parallelism)."""
+    env = os.environ.get("RAYON_NUM_THREADS", "")
+    if env.isdigit() and int(env) > 0:
+        return int(env), f"RAYON_NUM_THREADS={env}"
+    return usable_cpus(), "usable logical CPUs (RAYON_NUM_THREADS unset)"
+
+
+def kinecal_timings(robot: kinecal.Robot, q: FloatArray, params: list[str], repeats: int) -> dict[str, float]:
+    """Best time per configuration (ns) of each kinecal task, public API."""
+    n = q.shape[0]
+    tasks: dict[str, Callable[[], object]] = {
+        "fk": lambda: robot.fk(q),
+        "positions": lambda: robot.positions(q),
+        "fk+jacobian": lambda: robot.identification_jacobian(q, params),
+    }
+    return {task: best_time(fn, repeats) / n * 1e9 for task, fn in tasks.items()}
+
+
+def subprocess_timings(argv: list[str], rayon_num_threads: str | None) -> dict[str, float]:
+    """:func:`kinecal_timings` in a fresh interpreter (rayon's pool size is fixed per process) with
+    ``RAYON_NUM_THREADS=rayon_num_threads`` (``None``: as in this process) and ``OPENBLAS_NUM_THREADS=1``: kinecal
+    does not use BLAS, and this keeps numpy's idle BLAS threads from spinning on the cores kinecal's workers use
+    (OpenBLAS threads busy-wait for a while after start-up and after each BLAS call)."""
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    if rayon_num_threads is not None:
+        env["RAYON_NUM_THREADS"] = rayon_num_threads
+    cmd = [sys.executable, os.path.abspath(__file__), "--kinecal-only", *argv]
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True).stdout
+    result: dict[str, float] = json.loads(out.strip().splitlines()[-1])
+    return result
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=None, help="number of joint configurations (default 10000)")
     ap.add_argument("--quick", action="store_true", help="small n and few repeats (smoke test)")
+    ap.add_argument(
+        "--repeats", type=int, default=None, help="timed calls per task, best kept (default 20; pinocchio 5)"
+    )
+    ap.add_argument("--kinecal-only", action="store_true", help=argparse.SUPPRESS)  # kinecal timing subprocesses
     args = ap.parse_args(argv)
     n = args.n if args.n is not None else (1000 if args.quick else 10_000)
-    repeats = 2 if args.quick else 5
-    pin_n, pin_repeats = (min(n, 200), 2) if args.quick else (min(n, 2000), 3)
+    # Best of 20: one call of a parallel batch is ~1 ms, and a shared or virtual machine's scheduling noise (waking
+    # idle worker threads) makes single calls vary by ±50%; the best of many is the repeatable figure.
+    repeats = args.repeats if args.repeats is not None else (2 if args.quick else 20)
+    pin_n, pin_repeats = (min(n, 200), 2) if args.quick else (min(n, 2000), max(3, repeats // 4))
 
     robot = kinecal.Robot.load(ROBOT)
     lim = np.asarray(robot.joint_limits)
@@ -319,10 +381,15 @@ def main(argv: list[str] | None = None) -> int:
     q = rng.uniform(lim[:, 0], lim[:, 1], size=(n, robot.n_joints))
     params = list(robot.identify) + [f"j{j}.gain" for j in range(2, 7)]
     columns = [robot.parameter_names[i] for i in robot.select(params)]  # kinecal's column order (chain order)
+    if args.kinecal_only:
+        print(json.dumps(kinecal_timings(robot, q, params, repeats)))
+        return 0
+    threads, threads_from = rayon_threads()
 
     print(f"# bench_fk: {ROBOT}, n = {n} configurations (seed {SEED}), {len(columns)} Jacobian columns")
     for line in machine_lines():
         print(line)
+    print(f"kinecal threads: {threads} ({threads_from}), and 1 (RAYON_NUM_THREADS=1); both in subprocesses")
 
     # ---- verification
     npk = NumpyKinematics(robot)
@@ -341,20 +408,15 @@ def main(argv: list[str] | None = None) -> int:
         print("pinocchio not installed: skipping")
 
     # ---- timing (ns per configuration)
-    kc: dict[str, Callable[[], object]] = {
-        "fk": lambda: robot.fk(q),
-        "positions": lambda: robot.positions(q),
-        "fk+jacobian": lambda: robot.identification_jacobian(q, params),
-    }
     nv: dict[str, Callable[[], object]] = {
         "fk": lambda: npk.fk(q),
         "positions": lambda: npk.positions(q),
         "fk+jacobian": lambda: npk.identification_jacobian(q, columns),
     }
-    results: dict[str, dict[str, float]] = {"kinecal": {}, "numpy": {}, "pinocchio": {}}
-    for task in kc:
-        results["kinecal"][task] = best_time(kc[task], repeats) / n * 1e9
-        results["numpy"][task] = best_time(nv[task], repeats) / n * 1e9
+    sub_argv = ["--n", str(n), "--repeats", str(repeats)] + (["--quick"] if args.quick else [])
+    results: dict[str, dict[str, float]] = {"kinecal": subprocess_timings(sub_argv, None), "pinocchio": {}}
+    results["kinecal1"] = results["kinecal"] if threads == 1 else subprocess_timings(sub_argv, "1")
+    results["numpy"] = {task: best_time(fn, repeats) / n * 1e9 for task, fn in nv.items()}
     if have_pin:
         qp = q[:pin_n]
         for task, fn in pinocchio_tasks(robot).items():
@@ -368,24 +430,35 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(
         f"kinecal/numpy: n = {n}, best of {repeats}; pinocchio: Python loop over {pin_n} configurations, "
-        f"best of {pin_repeats}. kinecal times include input conversion (public API). Pinocchio's Jacobian task is "
+        f"best of {pin_repeats}. kinecal times include input conversion (public API); kinecal is timed in fresh "
+        f"subprocesses with {threads} thread{'s' if threads != 1 else ''} ({threads_from}) and with 1 "
+        f"(RAYON_NUM_THREADS=1), both with OPENBLAS_NUM_THREADS=1 (no idle BLAS threads spinning on its cores); "
+        f"numpy and pinocchio are timed in this process, pinocchio on one thread. Pinocchio's Jacobian task is "
         f"forwardKinematics + computeFrameKinematicRegressor (6x{6 * robot.n_joints}, LOCAL_WORLD_ALIGNED)."
     )
     print()
+    kt = f"kinecal, {threads} thread{'s' if threads != 1 else ''}"
     print(
-        "| Task | kinecal (ns/config) | numpy vectorised (ns/config) | pinocchio loop (ns/config) "
-        "| numpy / kinecal | pinocchio / kinecal |"
+        f"| Task | {kt} (ns/config) | kinecal, 1 thread (ns/config) | numpy vectorised (ns/config) "
+        f"| pinocchio loop (ns/config) | numpy / kinecal | pinocchio / kinecal ({threads} thr) "
+        "| pinocchio / kinecal (1 thr) |"
     )
-    print("|---|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for task, label in labels.items():
         k = results["kinecal"][task]
+        k1 = results["kinecal1"][task]
         v = results["numpy"][task]
         pn = results["pinocchio"].get(task)
-        pin_ns, pin_ratio = (f"{pn:,.0f}", f"{pn / k:,.1f}x") if pn is not None else ("n/a", "n/a")
-        print(f"| {label} | {k:,.0f} | {v:,.0f} | {pin_ns} | {v / k:,.1f}x | {pin_ratio} |")
+        pin_ns = f"{pn:,.0f}" if pn is not None else "n/a"
+        pin_ratio = f"{pn / k:,.1f}x" if pn is not None else "n/a"
+        pin_ratio1 = f"{pn / k1:,.1f}x" if pn is not None else "n/a"
+        print(f"| {label} | {k:,.0f} | {k1:,.0f} | {v:,.0f} | {pin_ns} | {v / k:,.1f}x | {pin_ratio} | {pin_ratio1} |")
     print()
     for line in machine_lines():
         print(f"- {line}")
+    print(
+        f"- kinecal threads: {threads} ({threads_from}); load average {', '.join(f'{x:.2f}' for x in os.getloadavg())}"
+    )
     return 0
 
 

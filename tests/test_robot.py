@@ -7,6 +7,9 @@ central-difference checks of every analytic Jacobian from Python.
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -246,3 +249,70 @@ def test_simd_and_scalar_paths_agree() -> None:
     batch = robot.fk(q)
     single = np.array([robot.fk(qi) for qi in q])
     np.testing.assert_allclose(batch, single, atol=1e-15)
+
+
+# ------------------------------------------------------------------ parallel batches
+# Batches of >= 4096 configurations (16384 for fk and positions) run in parallel chunks (crates/kinecal-py/src/robot.rs,
+# `chunk_len`); chunks start at multiples of 32 configurations, so slices of 2048 (serial: below the threshold)
+# concatenated must give the very same bits. n is not a multiple of the SIMD width: the scalar remainder is covered.
+PARALLEL_CHECK = """
+import sys
+import numpy as np
+from kinecal import DataError, Robot
+
+for name in ("kuka_kr6_r700_sixx", "kuka_iiwa14"):
+    robot = Robot.load(name)
+    lim = np.nan_to_num(np.asarray(robot.joint_limits), nan=3.0)
+    q = np.random.default_rng(11).uniform(np.maximum(lim[:, 0], -3), np.minimum(lim[:, 1], 3), (16421, robot.n_joints))
+    def serial(f):
+        return np.concatenate([f(q[i : i + 2048]) for i in range(0, len(q), 2048)])
+    calls = {
+        "fk": robot.fk,
+        "positions": lambda x: robot.positions(x, tool=False),
+        "joint_jacobian": robot.joint_jacobian,
+        "jac position": lambda x: robot.identification_jacobian(x, "all"),
+        "jac pose": lambda x: robot.identification_jacobian(x, "all", kind="pose", base=False),
+        "native poses": lambda x: robot._r.identification_jacobian(x, robot._columns("all"), "pose", True, True)[1],
+    }
+    for what, f in calls.items():
+        if not np.array_equal(f(q), serial(f)):
+            sys.exit(f"{name} {what}: parallel != serial")
+    bad = q.copy()
+    bad[12001, 1] = np.nan  # in a later chunk: the error must name the global row, as a serial call does
+    bad[15000, 0] = np.inf
+    for f in (robot._r.fk, robot._r.positions, robot._r.joint_jacobian):
+        try:
+            f(bad, True, True)
+            sys.exit("no error for NaN joints")
+        except DataError as e:
+            if "row 12002, column 2" not in str(e):
+                sys.exit(f"error does not name the first bad row as a serial call does: {e}")
+    try:
+        robot._r.identification_jacobian(bad, [0, 1], "position", True, True, poses=False)
+        sys.exit("no error for NaN joints")
+    except DataError as e:
+        if "row 12002, column 2" not in str(e):
+            sys.exit(f"error does not name the first bad row as a serial call does: {e}")
+print("ok")
+"""
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_parallel_batches_bit_identical_to_serial(threads: int) -> None:
+    """In a fresh interpreter (rayon's pool size is fixed per process) with RAYON_NUM_THREADS threads."""
+    env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
+    r = subprocess.run([sys.executable, "-c", PARALLEL_CHECK], env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stdout + r.stderr
+
+
+def test_identification_jacobian_poses_only_on_request() -> None:
+    robot = Robot.load("kuka_kr6_r700_sixx")
+    q = np.random.default_rng(5).uniform(-1, 1, (9, 6))
+    cols = robot._columns(None)
+    jac, poses = robot._r.identification_jacobian(q, cols, "position", True, True)
+    assert poses is not None
+    np.testing.assert_array_equal(poses, robot.fk(q))
+    jac2, none = robot._r.identification_jacobian(q, cols, "position", True, True, poses=False)
+    assert none is None
+    np.testing.assert_array_equal(jac2, jac)
+    np.testing.assert_array_equal(robot.identification_jacobian(q), jac)

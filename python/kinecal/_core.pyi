@@ -1,9 +1,14 @@
 """Type stubs of the native core ``kinecal._core``. Use the ``kinecal`` package; these are its building blocks.
 
 All arrays are float64, SI units (metres, radians); joints are (n, J) C-contiguous arrays.
+
+The batch kinematics of ``Robot`` run batches of 4096 or more configurations (``identification_jacobian``,
+``joint_jacobian``; 16384 for ``fk`` and ``positions``) in parallel chunks on rayon's global thread pool, whose size
+is the ``RAYON_NUM_THREADS`` environment variable (read once, at the first parallel call) or else the number of CPUs
+available to the process; results are bit-identical to a serial run. Smaller batches run on the calling thread.
 """
 
-from typing import Any, final
+from typing import Any, Literal, final, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -100,10 +105,42 @@ class Robot:
     def positions(self, joints: _F, base: bool = True, tool: bool = True) -> _F:
         """joints (n, J) -> positions (n, 3)."""
 
+    @overload
     def identification_jacobian(
-        self, joints: _F, columns: list[int], kind: str = "position", base: bool = True, tool: bool = True
+        self,
+        joints: _F,
+        columns: list[int],
+        kind: str = "position",
+        base: bool = True,
+        tool: bool = True,
+        poses: Literal[True] = True,
     ) -> tuple[_F, _F]:
         """joints (n, J) -> (jac (r·n, m), poses (n, 4, 4)), r = 3 (position) or 6 (pose)."""
+
+    @overload
+    def identification_jacobian(
+        self,
+        joints: _F,
+        columns: list[int],
+        kind: str = "position",
+        base: bool = True,
+        tool: bool = True,
+        *,
+        poses: Literal[False],
+    ) -> tuple[_F, None]:
+        """joints (n, J) -> (jac (r·n, m), None): the poses are not computed."""
+
+    @overload
+    def identification_jacobian(
+        self,
+        joints: _F,
+        columns: list[int],
+        kind: str = "position",
+        base: bool = True,
+        tool: bool = True,
+        poses: bool = True,
+    ) -> tuple[_F, _F | None]:
+        """joints (n, J) -> (jac (r·n, m), poses (n, 4, 4) if ``poses`` else None)."""
 
     def joint_jacobian(self, joints: _F, base: bool = True, tool: bool = True) -> _F:
         """joints (n, J) -> (n, 6, J)."""

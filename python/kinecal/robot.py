@@ -318,14 +318,16 @@ class Robot:
         """Forward kinematics: joints (n, J) in rad (m for prismatic) → poses (n, 4, 4) in the world frame.
 
         A single joint vector (J,) gives one (4, 4) pose. ``base=False`` leaves out the base frame (poses in the robot
-        base frame); ``tool=False`` leaves out the tool frame (flange poses).
+        base frame); ``tool=False`` leaves out the tool frame (flange poses). Batches of 16384 or more configurations
+        run in parallel on ``RAYON_NUM_THREADS`` threads (see :meth:`identification_jacobian`).
         """
         q, single = _joints(joints, self.n_joints)
         out = self._r.fk(q, base, tool)
         return out[0] if single else out
 
     def positions(self, joints: npt.ArrayLike, *, base: bool = True, tool: bool = True) -> FloatArray:
-        """TCP positions (n, 3) in metres, world frame (or (3,) for one joint vector)."""
+        """TCP positions (n, 3) in metres, world frame (or (3,) for one joint vector). Batches of 16384 or more
+        configurations run in parallel on ``RAYON_NUM_THREADS`` threads (see :meth:`identification_jacobian`)."""
         q, single = _joints(joints, self.n_joints)
         out = self._r.positions(q, base, tool)
         return out[0] if single else out
@@ -344,16 +346,21 @@ class Robot:
         ``params``: ``None`` for the parameters marked for identification, ``"all"``, or names/``*``-patterns
         (columns in chain order). Returns (3n, m) for ``kind="position"`` and (6n, m) for ``kind="pose"``: rows
         ``[dp; dω]`` per configuration, world frame; units m per parameter unit and rad per parameter unit.
+
+        Batches of 4096 or more configurations are computed in parallel on rayon's global thread pool (size:
+        ``RAYON_NUM_THREADS``, read once per process; default: the CPUs available to it); the result is
+        bit-identical to a serial computation.
         """
         q, _ = _joints(joints, self.n_joints)
         if kind not in ("position", "pose"):
             raise DataError(f'`kind` must be "position" or "pose", got {kind!r}')
-        jac, _poses = self._r.identification_jacobian(q, self._columns(params), kind, base, tool)
+        jac, _ = self._r.identification_jacobian(q, self._columns(params), kind, base, tool, poses=False)
         return jac
 
     def joint_jacobian(self, joints: npt.ArrayLike, *, base: bool = True, tool: bool = True) -> FloatArray:
         """Geometric joint Jacobian (n, 6, J): rows ``[dp; dω]`` of the TCP in the world frame per unit joint
-        variable (joint gains included). One joint vector gives (6, J)."""
+        variable (joint gains included). One joint vector gives (6, J). Batches of 4096 or more configurations run in
+        parallel on ``RAYON_NUM_THREADS`` threads (see :meth:`identification_jacobian`)."""
         q, single = _joints(joints, self.n_joints)
         out = self._r.joint_jacobian(q, base, tool)
         return out[0] if single else out

@@ -3,22 +3,25 @@
 use crate::errors::{attached, detached, raise, Kind};
 use kinecal_kinematics::eval::{
     fk_batch, identification_jacobian_batch, joint_jacobian_batch, positions_batch, JacobianKind,
-    Program, Span,
+    Program, Span, JAC_LANES, LANES,
 };
 use kinecal_kinematics::robot_file::{self, FileUnits};
 use kinecal_kinematics::{
     builtin, Convention, FramePose, JointType, KinematicsError, LinkSpec, Robot, RobotSpec,
 };
+use numpy::ndarray::{Dimension, IntoDimension};
 use numpy::{
-    PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
     PyUntypedArrayMethods,
 };
+use pyo3::exceptions::PyMemoryError;
 use pyo3::prelude::*;
+use rayon::prelude::*;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-/// `(jacobian, poses)` returned by `identification_jacobian`.
-type JacAndPoses<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray3<f64>>);
+/// `(jacobian, poses or None)` returned by `identification_jacobian`.
+type JacAndPoses<'py> = (Bound<'py, PyArray2<f64>>, Option<Bound<'py, PyArray3<f64>>>);
 
 /// A serial robot: links, base and tool frames, named parameters (SI units). Immutable.
 #[pyclass(name = "Robot", module = "kinecal._core", frozen)]
@@ -69,25 +72,165 @@ fn span(base: bool, tool: bool) -> Span {
     Span { base, tool }
 }
 
+/// Fewest configurations per parallel chunk for the Jacobian kernels (≈ 0.2–0.4 ms of work per chunk).
+const MIN_CHUNK: usize = 2048;
+/// Fewest configurations per parallel chunk for FK and positions (≈ 30–40 ns each: ≈ 0.3 ms per chunk). A chunk
+/// must outweigh rayon's fork/join, which costs 10–90 µs when the workers have gone to sleep on a virtual machine.
+const MIN_CHUNK_FK: usize = 8192;
+/// Chunk lengths are multiples of this, so every configuration takes the same SIMD-group or scalar-remainder path
+/// as in one serial call and the results are bit-identical.
+const CHUNK_ALIGN: usize = LANES * JAC_LANES;
+
+/// Configurations per chunk for a batch of `n` on `threads` threads, or `None` to run serially (one thread, or
+/// fewer than two chunks of `min_chunk`: small calls pay no fork/join). Every chunk but the last has about
+/// `n / parts` configurations, rounded up to [`CHUNK_ALIGN`], where `parts` is a multiple of the thread count when
+/// possible (balanced work), at most 4 per thread (work stealing evens out noise), and each part ≥ `min_chunk`.
+fn chunk_len(n: usize, threads: usize, min_chunk: usize) -> Option<usize> {
+    let max_parts = n / min_chunk.max(1);
+    if threads < 2 || max_parts < 2 {
+        return None;
+    }
+    let parts = if max_parts >= threads {
+        max_parts.min(4 * threads) / threads * threads
+    } else {
+        max_parts
+    };
+    Some(n.div_ceil(parts).next_multiple_of(CHUNK_ALIGN))
+}
+
+/// An output buffer: `width` values per configuration, reserved (empty) until [`run_batch`] fills it.
+struct Output {
+    data: Vec<f64>,
+    width: usize,
+}
+
+impl Output {
+    /// Reserve `width × n` values, or raise `MemoryError` (never abort or panic on a huge batch).
+    fn reserve(width: usize, n: usize) -> PyResult<Output> {
+        let mut data = Vec::new();
+        width
+            .checked_mul(n)
+            .ok_or(())
+            .and_then(|len| data.try_reserve_exact(len).map_err(|_| ()))
+            .map_err(|()| {
+                PyMemoryError::new_err(format!(
+                    "cannot allocate the output: {width} × {n} float64 values"
+                ))
+            })?;
+        Ok(Output { data, width })
+    }
+
+    /// The filled buffer as a numpy array of shape `dims` (no copy: numpy takes ownership of the `Vec`).
+    fn into_array<D: Dimension>(
+        self,
+        py: Python<'_>,
+        dims: impl IntoDimension<Dim = D>,
+    ) -> PyResult<Bound<'_, PyArray<f64, D>>> {
+        PyArray1::from_vec(py, self.data).reshape(dims)
+    }
+}
+
+/// One chunk of a batch: its configurations and its rows of each output.
+struct Part<'a> {
+    q: &'a [f64],
+    out: &'a mut [f64],
+    extra: Option<&'a mut [f64]>,
+}
+
+/// Zero-fill the reserved outputs to `n` configurations and run `kernel(joints, out, extra)` on them. Large batches
+/// (at least two chunks of `min_chunk` configurations, see [`chunk_len`]) are zero-filled and computed in parallel
+/// chunks on rayon's global pool (its size is `RAYON_NUM_THREADS`, or else the CPUs available to the process),
+/// smaller ones serially on the calling thread; the outputs are bit-identical either way. If a chunk fails, the
+/// whole batch is re-run serially and that result is returned, so an error names the same (first, global) row as a
+/// serial call.
+///
+/// Outputs are `Vec`s zeroed here rather than numpy arrays: `numpy.zeros` zero-fills on one thread (≈ 25 ns per
+/// configuration for a 3 × 31 Jacobian, a quarter of the kernel's time), and numpy's transparent-hugepage advice for
+/// arrays ≥ 4 MiB made fresh outputs 2–5× slower on the benchmark machine (benches/bench_fk.py).
+fn run_batch<K>(
+    q: &[f64],
+    n: usize,
+    nj: usize,
+    min_chunk: usize,
+    out: &mut Output,
+    mut extra: Option<&mut Output>,
+    kernel: K,
+) -> Result<(), KinematicsError>
+where
+    K: Fn(&[f64], &mut [f64], Option<&mut [f64]>) -> Result<(), KinematicsError> + Sync,
+{
+    let chunk = chunk_len(n, rayon::current_num_threads(), min_chunk)
+        .filter(|_| nj > 0 && q.len() == n * nj);
+    for o in std::iter::once(&mut *out).chain(extra.as_deref_mut()) {
+        let len = o.width * n;
+        o.data.clear();
+        match chunk {
+            Some(_) => o.data.par_extend(rayon::iter::repeat_n(0.0, len)),
+            None => o.data.resize(len, 0.0),
+        }
+    }
+    let serial = |out: &mut Output, extra: Option<&mut Output>| {
+        kernel(q, &mut out.data, extra.map(|e| &mut e.data[..]))
+    };
+    let Some(len) = chunk else {
+        return serial(out, extra);
+    };
+    // Every split below is in bounds: q has n × nj values and each output n × width.
+    let mut parts = Vec::with_capacity(n.div_ceil(len));
+    {
+        let (mut q_rest, mut out_rest) = (q, &mut out.data[..]);
+        let mut extra_rest = extra.as_deref_mut().map(|e| (&mut e.data[..], e.width));
+        for start in (0..n).step_by(len) {
+            let k = len.min(n - start);
+            let (qh, qt) = q_rest.split_at(k * nj);
+            let (oh, ot) = std::mem::take(&mut out_rest).split_at_mut(k * out.width);
+            let eh = match extra_rest.take() {
+                Some((e, w)) => {
+                    let (eh, et) = e.split_at_mut(k * w);
+                    extra_rest = Some((et, w));
+                    Some(eh)
+                }
+                None => None,
+            };
+            parts.push(Part {
+                q: qh,
+                out: oh,
+                extra: eh,
+            });
+            (q_rest, out_rest) = (qt, ot);
+        }
+    }
+    let chunked = parts
+        .into_par_iter()
+        .try_for_each(|p| kernel(p.q, p.out, p.extra));
+    match chunked {
+        Ok(()) => Ok(()),
+        Err(_) => serial(out, extra),
+    }
+}
+
 /// A core batch function: (program, joints n × J, output).
 type BatchKernel = fn(&Program, &[f64], &mut [f64]) -> Result<(), KinematicsError>;
 
 /// A batch FK-type call: borrow `joints`, compile the robot for the span (no Jacobian columns), and fill a fresh
-/// output of `width` values per configuration with `kernel`, detached from the interpreter. Returns (output, n).
+/// output of `width` values per configuration with `kernel` via [`run_batch`] (parallel chunks of at least
+/// `min_chunk` configurations), detached from the interpreter. Returns (output, n).
 fn fk_type_batch(
     py: Python<'_>,
     robot: &Robot,
     joints: &PyReadonlyArray2<'_, f64>,
     span: Span,
-    width: usize,
+    (width, min_chunk): (usize, usize),
     kernel: BatchKernel,
-) -> PyResult<(Vec<f64>, usize)> {
-    let (q, n) = joints_slice(py, joints, robot.n_joints())?;
-    let out = detached(py, || {
+) -> PyResult<(Output, usize)> {
+    let nj = robot.n_joints();
+    let (q, n) = joints_slice(py, joints, nj)?;
+    let mut out = Output::reserve(width, n)?;
+    detached(py, || {
         let prog = Program::new(robot, span, &[])?;
-        let mut out = vec![0.0; width * n];
-        kernel(&prog, q, &mut out)?;
-        Ok::<_, KinematicsError>(out)
+        run_batch(q, n, nj, min_chunk, &mut out, None, |q, o, _| {
+            kernel(&prog, q, o)
+        })
     })?;
     Ok((out, n))
 }
@@ -420,7 +563,8 @@ impl PyRobot {
         ))
     }
 
-    /// Batch forward kinematics: joints (n, J) → poses (n, 4, 4).
+    /// Batch forward kinematics: joints (n, J) → poses (n, 4, 4). Batches of ≥ 16384 configurations run in parallel
+    /// on rayon's global pool (`RAYON_NUM_THREADS`), bit-identical to a serial run.
     #[pyo3(signature = (joints, base = true, tool = true))]
     fn fk<'py>(
         &self,
@@ -429,11 +573,19 @@ impl PyRobot {
         base: bool,
         tool: bool,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
-        let (out, n) = fk_type_batch(py, &self.inner, &joints, span(base, tool), 16, fk_batch)?;
-        PyArray1::from_vec(py, out).reshape([n, 4, 4])
+        let (out, n) = fk_type_batch(
+            py,
+            &self.inner,
+            &joints,
+            span(base, tool),
+            (16, MIN_CHUNK_FK),
+            fk_batch,
+        )?;
+        out.into_array(py, [n, 4, 4])
     }
 
-    /// Batch TCP positions: joints (n, J) → (n, 3).
+    /// Batch TCP positions: joints (n, J) → (n, 3). Batches of ≥ 16384 configurations run in parallel on rayon's
+    /// global pool (`RAYON_NUM_THREADS`), bit-identical to a serial run.
     #[pyo3(signature = (joints, base = true, tool = true))]
     fn positions<'py>(
         &self,
@@ -447,15 +599,18 @@ impl PyRobot {
             &self.inner,
             &joints,
             span(base, tool),
-            3,
+            (3, MIN_CHUNK_FK),
             positions_batch,
         )?;
-        PyArray1::from_vec(py, out).reshape([n, 3])
+        out.into_array(py, [n, 3])
     }
 
-    /// Identification Jacobian w.r.t. the parameters at `columns`: returns (jac (r·n, m), poses (n, 4, 4)) with
-    /// r = 3 (kind "position") or 6 ("pose", rows [dp; dω] in the world frame).
-    #[pyo3(signature = (joints, columns, kind = "position", base = true, tool = true))]
+    /// Identification Jacobian w.r.t. the parameters at `columns`: returns (jac (r·n, m), poses (n, 4, 4) or None)
+    /// with r = 3 (kind "position") or 6 ("pose", rows [dp; dω] in the world frame). The poses are computed only
+    /// when `poses` is true. Batches of ≥ 4096 configurations run in parallel on rayon's global thread pool
+    /// (`RAYON_NUM_THREADS`), with results bit-identical to a serial run.
+    #[pyo3(signature = (joints, columns, kind = "position", base = true, tool = true, poses = true))]
+    #[allow(clippy::too_many_arguments)]
     fn identification_jacobian<'py>(
         &self,
         py: Python<'py>,
@@ -464,25 +619,40 @@ impl PyRobot {
         kind: &str,
         base: bool,
         tool: bool,
+        poses: bool,
     ) -> PyResult<JacAndPoses<'py>> {
         let kind = parse_kind(py, kind)?;
-        let (q, n) = joints_slice(py, &joints, self.inner.n_joints())?;
+        let nj = self.inner.n_joints();
+        let (q, n) = joints_slice(py, &joints, nj)?;
         let robot = &self.inner;
-        let m = columns.len();
-        let (jac, poses) = detached(py, || {
-            let prog = Program::new(robot, span(base, tool), &columns)?;
-            let mut jac = vec![0.0; kind.rows() * m * n];
-            let mut poses = vec![0.0; 16 * n];
-            identification_jacobian_batch(&prog, q, kind, &mut jac, Some(&mut poses))?;
-            Ok::<_, KinematicsError>((jac, poses))
+        let (rows, m) = (kind.rows(), columns.len());
+        // Compile first: bad `columns` are refused before any output is allocated.
+        let prog = attached(py, Program::new(robot, span(base, tool), &columns))?;
+        let mut jac = Output::reserve(rows * m, n)?;
+        let mut pose_out = if poses {
+            Some(Output::reserve(16, n)?)
+        } else {
+            None
+        };
+        detached(py, || {
+            run_batch(
+                q,
+                n,
+                nj,
+                MIN_CHUNK,
+                &mut jac,
+                pose_out.as_mut(),
+                |q, j, p| identification_jacobian_batch(&prog, q, kind, j, p),
+            )
         })?;
         Ok((
-            PyArray1::from_vec(py, jac).reshape([kind.rows() * n, m])?,
-            PyArray1::from_vec(py, poses).reshape([n, 4, 4])?,
+            jac.into_array(py, [rows * n, m])?,
+            pose_out.map(|p| p.into_array(py, [n, 4, 4])).transpose()?,
         ))
     }
 
-    /// Geometric joint Jacobian: joints (n, J) → (n, 6, J), rows [dp; dω] in the world frame.
+    /// Geometric joint Jacobian: joints (n, J) → (n, 6, J), rows [dp; dω] in the world frame. Batches of ≥ 4096
+    /// configurations run in parallel on rayon's global pool (`RAYON_NUM_THREADS`), bit-identical to a serial run.
     #[pyo3(signature = (joints, base = true, tool = true))]
     fn joint_jacobian<'py>(
         &self,
@@ -497,10 +667,10 @@ impl PyRobot {
             &self.inner,
             &joints,
             span(base, tool),
-            6 * nj,
+            (6 * nj, MIN_CHUNK),
             joint_jacobian_batch,
         )?;
-        PyArray1::from_vec(py, out).reshape([n, 6, nj])
+        out.into_array(py, [n, 6, nj])
     }
 
     fn __repr__(&self) -> String {
