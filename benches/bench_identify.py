@@ -27,8 +27,13 @@ starting from nominal.
   over FIGAROH's per-sample Pinocchio FK) and, separately, the whole pipeline (URDF, YAML and CSV loading,
   ``initialize`` = structural parameter selection, ``solve`` = fit, evaluation and quality report).
 
-Timing: ``time.perf_counter``, one warm-up, best of 5 (n <= 1000) or 3 repeats; FIGAROH at n > 1000: one run, no
-warm-up (it takes tens of seconds). Single process; BLAS threads as the environment sets them.
+Timing: ``time.perf_counter``. kinecal and SciPy: three rounds of one timing block per implementation, alternating
+(so that each sees the machine in several states: its speed drifts from second to second on this VM); a block is one
+warm-up call (first round) and the best of at least 5 (n <= 1000) or 3 calls, more for fast calls up to 0.5 s.
+FIGAROH: best of 5 or 3 at n <= 1000, one run without warm-up at n > 1000 (it takes tens of seconds). Single
+process. ``OPENBLAS_NUM_THREADS`` defaults to 1 here (set it to override): numpy's idle OpenBLAS threads
+busy-wait and take a core from the other implementations' threads, and these problems are too small for threaded
+BLAS to help SciPy.
 
 Run: ``python benches/bench_identify.py [--n N [N ...]] [--quick] [--no-figaroh]`` (needs ``scipy``; ``pin`` and
 ``figaroh`` for the FIGAROH rows: ``pip install figaroh``).
@@ -36,11 +41,14 @@ Run: ``python benches/bench_identify.py [--n N [N ...]] [--quick] [--no-figaroh]
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy is imported; see the module docstring
+
 import argparse
 import contextlib
 import datetime
 import io
-import os
 import platform
 import sys
 import tempfile
@@ -379,14 +387,39 @@ def figaroh_positions(calib: Any, x: FloatArray, q: FloatArray) -> FloatArray:
 
 
 # ----------------------------------------------------------------------------- timing and report
+MIN_TIMED_SECONDS = 0.5  # fast calls repeat until this much time is spent, so "best of" is not a best of 5 noise draws
+
+
+BLOCK_ROUNDS = 3  # timing blocks per implementation, alternating between implementations
+
+
+def timed_rounds(fns: list[Callable[[], Any]], repeats: int) -> list[tuple[float, Any]]:
+    """Best wall time and last result of each of ``fns``: ``BLOCK_ROUNDS`` rounds, each timing every function in a
+    block of its own (:func:`timed`: warm caches, as in a loop of calls), alternating between functions. On a machine
+    whose speed drifts from second to second every implementation gets the same number of chances; interleaving
+    single calls instead would hand the shortest call cold caches after each long one."""
+    best: list[tuple[float, Any]] = [(float("inf"), None)] * len(fns)
+    for r in range(BLOCK_ROUNDS):
+        for i, fn in enumerate(fns):
+            t, out = timed(fn, repeats, warmup=r == 0)
+            if t < best[i][0]:
+                best[i] = (t, out)
+    return best
+
+
 def timed(fn: Callable[[], Any], repeats: int, warmup: bool = True) -> tuple[float, Any]:
-    """(best wall time in s over ``repeats`` calls after an optional warm-up call, the last call's result)."""
+    """(best wall time in s, the last call's result): after an optional warm-up call, at least ``repeats`` calls
+    and, for fast calls, as many more as fit in ``MIN_TIMED_SECONDS`` (at most 2000). Same rule for every
+    implementation."""
     out = fn() if warmup else None
     best = float("inf")
-    for _ in range(repeats):
+    start = time.perf_counter()
+    k = 0
+    while k < repeats or (time.perf_counter() - start < MIN_TIMED_SECONDS and k < 2000):
         t0 = time.perf_counter()
         out = fn()
         best = min(best, time.perf_counter() - t0)
+        k += 1
     return best, out
 
 
@@ -452,8 +485,22 @@ def bench_n(n: int, repeats: int, use_figaroh: bool, workdir: str, rows: list[Ro
     units = [nominal.parameter_units[i] for i in free]
     print(f"\n## n = {n} (seed {SEED}, noise {NOISE * 1e6:g} um per axis), {len(free)} free parameters")
 
-    # ---- kinecal
-    t_kc, res = timed(lambda: kinecal.calibrate(nominal, data), repeats)
+    # ---- kinecal and SciPy, timed in alternating blocks
+    have_scipy = True
+    try:
+        import scipy  # noqa: F401
+    except ImportError:
+        have_scipy = False
+        print("scipy not installed: SciPy rows skipped (pip install scipy)")
+    chain = NumpyChain(nominal)
+    v0 = np.asarray(nominal.values, dtype=float)
+    fns: list[Callable[[], Any]] = [lambda: kinecal.calibrate(nominal, data)]
+    if have_scipy:
+        fk_err, jac_err = verify_numpy(chain, nominal, q, free)
+        print(f"verify numpy vs kinecal (n = {n}): positions max |err| = {fk_err:.1e} m, Jacobian {jac_err:.1e}")
+        fns += [lambda m=method: scipy_identify(chain, v0, free, q, p, m) for method in ("lm", "trf")]
+    timings = timed_rounds(fns, repeats)
+    t_kc, res = timings[0]
     x_kc = np.asarray(res.x)[free]
     rows.append(Row(n, "kinecal `calibrate` (LM, end to end)", t_kc, f"{res.nit} it", res.error_after.rms))
     print(
@@ -462,19 +509,8 @@ def bench_n(n: int, repeats: int, use_figaroh: bool, workdir: str, rows: list[Ro
     )
 
     # ---- SciPy
-    have_scipy = True
-    try:
-        import scipy  # noqa: F401
-    except ImportError:
-        have_scipy = False
-        print("scipy not installed: SciPy rows skipped (pip install scipy)")
     if have_scipy:
-        chain = NumpyChain(nominal)
-        fk_err, jac_err = verify_numpy(chain, nominal, q, free)
-        print(f"verify numpy vs kinecal (n = {n}): positions max |err| = {fk_err:.1e} m, Jacobian {jac_err:.1e}")
-        v0 = np.asarray(nominal.values, dtype=float)
-        for method in ("lm", "trf"):
-            t_sp, sol = timed(lambda m=method: scipy_identify(chain, v0, free, q, p, m), repeats)
+        for method, (t_sp, sol) in zip(("lm", "trf"), timings[1:], strict=True):
             dx = sol.x - x_kc
             lengths = [i for i, u in enumerate(units) if u == "m"]
             angles = [i for i, u in enumerate(units) if u == "rad"]
@@ -557,7 +593,7 @@ def print_table(rows: list[Row]) -> None:
         if r.impl.startswith("kinecal") and r.seconds is not None:
             base[r.n] = r.seconds
     for r in rows:
-        t = "n/a" if r.seconds is None else f"{r.seconds * 1e3:,.1f}" if r.seconds < 10 else f"{r.seconds * 1e3:,.0f}"
+        t = "n/a" if r.seconds is None else f"{r.seconds * 1e3:,.3g}" if r.seconds < 1 else f"{r.seconds * 1e3:,.0f}"
         rms = "n/a" if r.rms is None else f"{r.rms * 1e6:.4f}"
         ratio = "n/a" if r.seconds is None or r.n not in base else f"{r.seconds / base[r.n]:,.1f}x"
         impl = r.impl + (f" ({r.note})" if r.note else "")
@@ -583,7 +619,8 @@ def main(argv: list[str] | None = None) -> int:
 
     print()
     print(
-        "Times: best of 5 (n <= 1000) or 3 after one warm-up; FIGAROH pipeline best of 3 at n <= 1000, and one run "
+        "Times: kinecal and SciPy best of 3 alternating blocks of >= 5 (n <= 1000) or 3 calls (more for fast calls, up "
+        "to 0.5 s per block) after one warm-up; FIGAROH pipeline best of 3 at n <= 1000, and one run "
         "without warm-up for FIGAROH at n > 1000. kinecal includes its identifiability analysis, covariance and "
         "statistics. SciPy: fev/jev = residual/Jacobian evaluations. FIGAROH: fev as least_squares reports it, calls "
         "= all cost-function evaluations including its finite-difference Jacobian; the pipeline row counts its fit. "

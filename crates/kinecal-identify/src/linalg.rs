@@ -44,7 +44,7 @@ pub(crate) struct Factor {
     pub zero_col: Vec<bool>,
     /// Singular values of `J_s`, descending, padded with zeros to length `n`.
     pub s: Vec<f64>,
-    /// Right singular vectors (n × n), column i belongs to `s[i]`.
+    /// Right singular vectors (n × n, empty until spectral), column i belongs to `s[i]`.
     pub V: Mat<f64>,
     /// `Uᵀ c`, length n (0 where padded).
     pub g: Vec<f64>,
@@ -61,6 +61,8 @@ pub(crate) struct Factor {
     /// Whether `s`, `V`, `g`, `RJ`, `c` are filled (the Gram path computes them only on demand,
     /// [`Factor::ensure_spectral`]).
     pub spectral: bool,
+    /// Whether `s` is filled (always when `spectral`; [`Factor::ensure_values`] computes the singular values alone).
+    pub has_values: bool,
     /// Whether `RJ`, `c` come from a QR of the tall matrix (more accurate predicted reductions).
     from_qr: bool,
 }
@@ -279,6 +281,7 @@ pub(crate) fn factor(mut a: Mat<f64>, gram: bool) -> Result<Factor> {
         gs,
         b,
         spectral: true,
+        has_values: true,
         from_qr: true,
     })
 }
@@ -357,20 +360,94 @@ pub(crate) fn factor_from_gram(G: MatRef<'_, f64>, m: usize, spectral: bool) -> 
         col_norm,
         zero_col,
         s: vec![0.0; n],
-        V: Mat::identity(n, n),
+        V: Mat::zeros(0, 0),
         g: vec![0.0; n],
-        RJ: Mat::zeros(0, n),
+        RJ: Mat::zeros(0, 0),
         c: Vec::new(),
         rss,
         gs,
         b,
         spectral: false,
+        has_values: false,
         from_qr: false,
     };
     if spectral {
         f.ensure_spectral()?;
     }
     Ok(f)
+}
+
+/// Eigenvalues of the symmetric tridiagonal matrix with diagonal `d` and off-diagonal `e` (`e[i]` couples rows `i`
+/// and `i + 1`; `e.len() == d.len()`, the last entry is workspace), in place into `d` (unsorted): the implicit QL
+/// algorithm with Wilkinson shifts (EISPACK `tql1`, as in Numerical Recipes' `tqli`), O(n²). nalgebra's and faer's
+/// eigenvalue-only paths take 20–30 µs at n = 26 (mostly this step), this one a few µs. For the scaled Gram matrices
+/// of the engine (unit diagonal, entries ≤ 1): `hypot` is replaced by a plain square root.
+///
+/// # Errors
+/// [`IdentifyError::Linalg`] if an eigenvalue needs more than 60 iterations (never for finite input).
+pub(crate) fn tridiagonal_eigenvalues(d: &mut [f64], e: &mut [f64]) -> Result<()> {
+    let n = d.len();
+    if e.len() != n {
+        return Err(svd_err("tridiagonal: off-diagonal length"));
+    }
+    if n == 0 {
+        return Ok(());
+    }
+    e[n - 1] = 0.0;
+    for l in 0..n {
+        let mut iter = 0;
+        loop {
+            let mut m = l;
+            while m + 1 < n {
+                let dd = d[m].abs() + d[m + 1].abs();
+                if e[m].abs() <= f64::EPSILON * dd {
+                    break;
+                }
+                m += 1;
+            }
+            if m == l {
+                break;
+            }
+            iter += 1;
+            if iter > 60 {
+                return Err(svd_err("tridiagonal QL iteration did not converge"));
+            }
+            // Plain square roots instead of `hypot` (a slow library call): the entries of a unit-diagonal Gram
+            // matrix are far from overflow and underflow.
+            let mut g = (d[l + 1] - d[l]) / (2.0 * e[l]);
+            let mut r = (g * g + 1.0).sqrt();
+            g = d[m] - d[l] + e[l] / (g + r.copysign(g));
+            let (mut s, mut c, mut p) = (1.0, 1.0, 0.0);
+            let mut deflated = false;
+            for i in (l..m).rev() {
+                let f = s * e[i];
+                let b = c * e[i];
+                r = (f * f + g * g).sqrt();
+                e[i + 1] = r;
+                if r == 0.0 {
+                    // Underflow: split the matrix here and restart.
+                    d[i + 1] -= p;
+                    e[m] = 0.0;
+                    deflated = true;
+                    break;
+                }
+                s = f / r;
+                c = g / r;
+                g = d[i + 1] - p;
+                r = (d[i] - g) * s + 2.0 * c * b;
+                p = s * r;
+                d[i + 1] = g + p;
+                g = c * r - b;
+            }
+            if deflated {
+                continue;
+            }
+            d[l] -= p;
+            e[l] = g;
+            e[m] = 0.0;
+        }
+    }
+    Ok(())
 }
 
 /// Symmetric eigendecomposition of a small matrix (nalgebra's implicit QR; measured 2.6× faster than faer's at
@@ -417,6 +494,50 @@ impl Factor {
             self.V = V;
         }
         self.spectral = true;
+        self.has_values = true;
+        Ok(())
+    }
+
+    /// Fill the singular values `s` alone (eigenvalues of `G_s`: Householder tridiagonalisation, then the implicit
+    /// QL iteration), a fraction of the cost of the full decomposition.
+    ///
+    /// # Errors
+    /// [`IdentifyError::Linalg`] if the iteration fails.
+    pub fn ensure_values(&mut self) -> Result<()> {
+        if self.spectral || self.has_values {
+            return Ok(());
+        }
+        let n = self.n;
+        if n > 0 {
+            let a =
+                nalgebra::DMatrix::from_fn(n, n, |i, j| 0.5 * (self.gs[(i, j)] + self.gs[(j, i)]));
+            let t = nalgebra::linalg::SymmetricTridiagonal::new(a);
+            let mut d: Vec<f64> = t.diagonal().iter().copied().collect();
+            let mut e: Vec<f64> = t.off_diagonal().iter().copied().collect();
+            e.resize(n, 0.0);
+            tridiagonal_eigenvalues(&mut d, &mut e)?;
+            d.sort_by(|a, b| b.total_cmp(a));
+            self.s = d.iter().map(|l| l.max(0.0).sqrt()).collect();
+        }
+        self.has_values = true;
+        Ok(())
+    }
+
+    /// Make the factor ready for [`crate::analysis`] under `rule`: the singular values, and the singular vectors
+    /// too when some direction is unidentifiable or weak (`σ ≤ weak_rtol · σ_1`), the only case they are read.
+    ///
+    /// # Errors
+    /// [`IdentifyError::Linalg`] if a decomposition fails.
+    pub fn ensure_analysis(&mut self, rule: crate::RankThreshold, weak_rtol: f64) -> Result<()> {
+        self.ensure_values()?;
+        let tau = rule.absolute(self.s_max(), self.n);
+        let rank = self.rank(tau);
+        let weak = self.s[..rank]
+            .iter()
+            .any(|&v| v <= weak_rtol * self.s_max());
+        if rank < self.n || weak {
+            self.ensure_spectral()?;
+        }
         Ok(())
     }
 
@@ -432,19 +553,21 @@ impl Factor {
     }
 
     fn damped_solve(&self, mu: f64, rhs: impl Fn(usize) -> f64) -> Option<Vec<f64>> {
+        // nalgebra's Cholesky: at n ≈ 26 about half the time of faer's (no aligned scratch allocations).
         let n = self.n;
-        let a = Mat::from_fn(n, n, |i, j| self.gs[(i, j)] + if i == j { mu } else { 0.0 });
-        let llt = a.as_ref().llt(faer::Side::Lower).ok()?;
-        let rhs = Mat::from_fn(n, 1, |i, _| rhs(i));
-        let x = llt.solve(rhs.as_ref());
-        let out: Vec<f64> = (0..n).map(|i| x[(i, 0)]).collect();
+        let a = nalgebra::DMatrix::from_fn(n, n, |i, j| {
+            self.gs[(i, j)] + if i == j { mu } else { 0.0 }
+        });
+        let llt = a.cholesky()?;
+        let x = llt.solve(&nalgebra::DVector::from_fn(n, |i, _| rhs(i)));
+        let out: Vec<f64> = x.iter().copied().collect();
         out.iter().all(|v| v.is_finite()).then_some(out)
     }
 
     /// `s_1²`, the largest eigenvalue of `J_sᵀJ_s`: exact once spectral, else by 20 power iterations on `G_s`
     /// (ample for an initial damping; no spectrum needed).
     pub fn s_max_sq_estimate(&self) -> f64 {
-        if self.spectral {
+        if self.spectral || self.has_values {
             return self.s_max() * self.s_max();
         }
         let n = self.n;
@@ -553,8 +676,20 @@ impl Factor {
 
     /// Scaled covariance `Σ_{i<rank} v_i v_iᵀ / s_i²` (the pseudo-inverse of `J_sᵀ J_s` on the identifiable
     /// subspace), unscaled to parameter units: `D⁻¹ (·) D⁻¹`.
-    pub fn covariance(&self, rank: usize) -> Mat<f64> {
+    pub fn covariance(&mut self, rank: usize) -> Result<Mat<f64>> {
         let n = self.n;
+        if !self.spectral && rank == n {
+            // Full rank without singular vectors: (J_sᵀJ_s)⁻¹ by Cholesky, unscaled.
+            if let Ok(llt) = self.gs.as_ref().llt(faer::Side::Lower) {
+                let inv = llt.solve(Mat::<f64>::identity(n, n).as_ref());
+                if inv.col_iter().all(|c| c.iter().all(|v| v.is_finite())) {
+                    return Ok(Mat::from_fn(n, n, |a, b| {
+                        0.5 * (inv[(a, b)] + inv[(b, a)]) / (self.scale[a] * self.scale[b])
+                    }));
+                }
+            }
+        }
+        self.ensure_spectral()?;
         // W = D⁻¹ V_r S_r⁻¹, covariance W Wᵀ.
         let w = Mat::from_fn(n, rank, |a, i| self.V[(a, i)] / (self.s[i] * self.scale[a]));
         let mut c = Mat::<f64>::zeros(n, n);
@@ -566,7 +701,7 @@ impl Factor {
             1.0,
             Par::Seq,
         );
-        c
+        Ok(c)
     }
 
     /// Norm of the projection of the unit vector `e_k` (scaled space) onto the null space `span(v_i, i ≥ rank)`.
@@ -682,6 +817,78 @@ mod tests {
                 assert!(
                     (s1[k] - s2[k]).abs() <= 1e-8 * (1.0 + s1[k].abs()),
                     "lm step {k}"
+                );
+            }
+        }
+    }
+
+    /// The eigenvalue-only path (tridiagonalisation + QL) agrees with the full decomposition, also for a singular
+    /// matrix, a diagonal one and a 1 × 1 one.
+    #[test]
+    fn eigenvalues_match_full_decomposition() {
+        let mut seed = 5;
+        for (m, n) in [(300usize, 26usize), (40, 12), (8, 12), (50, 1), (60, 3)] {
+            let mut a = Mat::from_fn(m, n + 1, |_, _| lcg(&mut seed));
+            if n > 4 {
+                for i in 0..m {
+                    a[(i, 4)] = a[(i, 1)] - 0.5 * a[(i, 2)];
+                }
+            }
+            let mut g = Mat::<f64>::zeros(n + 1, n + 1);
+            faer::linalg::matmul::matmul(
+                g.as_mut(),
+                Accum::Replace,
+                a.transpose(),
+                a.as_ref(),
+                1.0,
+                Par::Seq,
+            );
+            let full = factor_from_gram(g.as_ref(), m, true).unwrap();
+            let mut vals = factor_from_gram(g.as_ref(), m, false).unwrap();
+            vals.ensure_values().unwrap();
+            for i in 0..n {
+                assert!(
+                    (vals.s[i] - full.s[i]).abs() <= 1e-7 * full.s[0],
+                    "{m}x{n} σ{i}: {} vs {}",
+                    vals.s[i],
+                    full.s[i]
+                );
+                assert!(
+                    (vals.s[i] * vals.s[i] - full.s[i] * full.s[i]).abs()
+                        <= 1e-13 * full.s[0] * full.s[0]
+                );
+            }
+        }
+        let mut d = vec![3.0, 1.0, 2.0];
+        let mut e = vec![0.0; 3];
+        tridiagonal_eigenvalues(&mut d, &mut e).unwrap();
+        d.sort_by(f64::total_cmp);
+        assert_eq!(d, vec![1.0, 2.0, 3.0]);
+    }
+
+    /// The Cholesky covariance of a full-rank factor without vectors equals the spectral one.
+    #[test]
+    fn cholesky_covariance_matches_spectral() {
+        let mut seed = 9;
+        let a = Mat::from_fn(200, 11, |_, _| lcg(&mut seed));
+        let mut g = Mat::<f64>::zeros(11, 11);
+        faer::linalg::matmul::matmul(
+            g.as_mut(),
+            Accum::Replace,
+            a.transpose(),
+            a.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        let mut full = factor_from_gram(g.as_ref(), 200, true).unwrap();
+        let mut chol = factor_from_gram(g.as_ref(), 200, false).unwrap();
+        let (c1, c2) = (full.covariance(10).unwrap(), chol.covariance(10).unwrap());
+        assert!(!chol.spectral);
+        for i in 0..10 {
+            for j in 0..10 {
+                assert!(
+                    (c1[(i, j)] - c2[(i, j)]).abs()
+                        <= 1e-12 * c1[(i, i)].abs().max(c1[(j, j)].abs())
                 );
             }
         }

@@ -120,6 +120,11 @@ const GRAM_CHUNK: usize = 128;
 /// result does not depend on the number of threads.
 const GRAM_TASK_CHUNKS: usize = 8;
 
+thread_local! {
+    /// Per-thread chunk buffer of [`Chain::position_normal_equations`].
+    static CHUNK_BUFFER: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 impl Chain {
     /// Fused normal equations of a TCP-position model: residual row `3i + k` is `target(i, k) − p_k(q_i)`.
     /// Evaluates the column-blocked Jacobian chunk by chunk, weights it and accumulates `[WJ | Wr]ᵀ[WJ | Wr]`
@@ -144,7 +149,9 @@ impl Chain {
             let i0 = t * task_len;
             let nt = rt.len() / 3;
             let mut g = Mat::<f64>::zeros(k + 1, k + 1);
-            let mut a = vec![0.0; ld * (k + 1)];
+            // The chunk buffer is reused between calls on the same thread (it is fully written before it is read).
+            let mut a = CHUNK_BUFFER.with(|b| std::mem::take(&mut *b.borrow_mut()));
+            a.resize(ld * (k + 1), 0.0);
             let mut pos = vec![0.0; ld];
             let mut wb = vec![0.0; if row_weights.is_some() { ld } else { 0 }];
             let mut c0 = 0;
@@ -199,6 +206,7 @@ impl Chain {
                 );
                 c0 += len;
             }
+            CHUNK_BUFFER.with(|b| *b.borrow_mut() = a);
             Ok(g)
         };
         let n_tasks = self.n.div_ceil(task_len);

@@ -1169,7 +1169,8 @@ pub fn identify<M: Model + ?Sized>(model: &M, options: &Options) -> Result<Ident
 
     // Identifiability at the start (all free parameters, unit robust weights).
     let all_cols: Vec<usize> = (0..free.len()).collect();
-    let (r0, f0) = factor_cols(model, &x0, &free, &ones, ctx.gram, true)?;
+    let (r0, mut f0) = factor_cols(model, &x0, &free, &ones, ctx.gram, !ctx.fast)?;
+    f0.ensure_analysis(options.threshold, options.weak_rtol)?;
     let before = from_factor(&f0, &names, options.threshold, options.weak_rtol);
     if !before.full_rank() && !options.subspace {
         return Err(ctx.rank_deficient(&f0, &all_cols));
@@ -1244,7 +1245,7 @@ pub fn identify<M: Model + ?Sized>(model: &M, options: &Options) -> Result<Ident
         (f, cols) if cols.len() == free.len() => f,
         _ => factor_cols(model, &x, &free, &weights, ctx.gram, true)?.1,
     };
-    ff.ensure_spectral()?;
+    ff.ensure_analysis(options.threshold, options.weak_rtol)?;
     let after = from_factor(&ff, &names, options.threshold, options.weak_rtol);
     if ctx.fast && !after.full_rank() {
         // The fast path checks the rank at the start and here, at the solution.
@@ -1259,7 +1260,7 @@ pub fn identify<M: Model + ?Sized>(model: &M, options: &Options) -> Result<Ident
         .collect();
     let inactive: Vec<usize> = (0..n).filter(|&c| !active[c]).collect();
     let full_scale = ff.scale.clone();
-    let (f_in, a_in) = if inactive.len() == n {
+    let (mut f_in, a_in) = if inactive.len() == n {
         (ff, after.clone())
     } else {
         let sub: Vec<usize> = inactive.iter().map(|&c| free[c]).collect();
@@ -1275,7 +1276,7 @@ pub fn identify<M: Model + ?Sized>(model: &M, options: &Options) -> Result<Ident
     } else {
         f64::NAN
     };
-    let cov_in = f_in.covariance(rank);
+    let cov_in = f_in.covariance(rank)?;
     let mut cov = Mat::from_fn(n, n, |_, _| f64::NAN);
     let mut cov_subspace = Mat::from_fn(n, n, |_, _| 0.0);
     let ident_in = |c: usize| {
