@@ -962,7 +962,7 @@ impl Model for TargetModel {
         free: &[usize],
         row_weights: Option<&[f64]>,
         r: &mut [f64],
-        mut gram: MatMut<'_, f64>,
+        gram: MatMut<'_, f64>,
     ) -> Result<()> {
         check_call(self, x, r, None)?;
         check_free(free, self.params.len())?;
@@ -970,9 +970,7 @@ impl Model for TargetModel {
         let np = self.chain.np;
         if free.iter().any(|&k| k >= np) {
             // Unknown target coordinates are free: the generic path (their columns are sparse).
-            let mut a = Mat::<f64>::zeros(3 * self.chain.n, free.len() + 1);
-            self.jacobian(x, free, r, a.as_mut().subcols_mut(0, free.len()))?;
-            return crate::model::gram_of(a.as_mut(), r, row_weights, gram.rb_mut());
+            return crate::model::dense_normal_equations(self, x, free, row_weights, r, gram);
         }
         let targets = &self.targets;
         self.chain.position_normal_equations(

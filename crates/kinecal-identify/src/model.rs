@@ -132,15 +132,31 @@ pub trait Model {
         free: &[usize],
         row_weights: Option<&[f64]>,
         r: &mut [f64],
-        mut gram: MatMut<'_, f64>,
+        gram: MatMut<'_, f64>,
     ) -> Result<()> {
-        let m = self.n_residuals();
-        let k = free.len();
-        check_gram_call(m, k, row_weights, &gram)?;
-        let mut a = Mat::<f64>::zeros(m, k + 1);
-        self.jacobian(x, free, r, a.as_mut().subcols_mut(0, k))?;
-        gram_of(a.as_mut(), r, row_weights, gram.rb_mut())
+        dense_normal_equations(self, x, free, row_weights, r, gram)
     }
+}
+
+/// [`Model::normal_equations`] through the dense Jacobian of [`Model::jacobian`]: the trait's default, and the
+/// fallback of models whose fused path does not cover every parameter set. For implementers.
+///
+/// # Errors
+/// As [`Model::normal_equations`].
+pub fn dense_normal_equations<M: Model + ?Sized>(
+    model: &M,
+    x: &[f64],
+    free: &[usize],
+    row_weights: Option<&[f64]>,
+    r: &mut [f64],
+    gram: MatMut<'_, f64>,
+) -> Result<()> {
+    let m = model.n_residuals();
+    let k = free.len();
+    check_gram_call(m, k, row_weights, &gram)?;
+    let mut a = Mat::<f64>::zeros(m, k + 1);
+    model.jacobian(x, free, r, a.as_mut().subcols_mut(0, k))?;
+    gram_of(a.as_mut(), r, row_weights, gram)
 }
 
 /// `gram = [W J | W r]ᵀ [W J | W r]` for `a = [J | ·]` (`m × (k + 1)`, the last column is overwritten with `r`):
