@@ -24,6 +24,8 @@ def builtin_robots() -> list[tuple[str, str]]:
 
 def as_float_array(x: object, name: str) -> FloatArray:
     """``x`` as a C-contiguous float64 array, or :class:`DataError` naming ``name``."""
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.flags.c_contiguous:
+        return x  # the common case, without the checks below
     if isinstance(x, (str, bytes)):
         raise DataError(f"`{name}` must be numeric, got {type(x).__name__}")
     try:

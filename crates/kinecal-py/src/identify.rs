@@ -356,13 +356,13 @@ pub fn identify<'py>(
     // points) follow and are reported under their own names in `free`/`x_model`.
     let rn = r.parameters().len().min(res.x.len());
     let out = PyDict::new(py);
-    out.set_item("x", res.x[..rn].to_vec())?;
-    out.set_item("x_model", res.x.clone())?;
+    out.set_item("x", PyArray1::from_slice(py, &res.x[..rn]))?;
+    out.set_item("x_model", PyArray1::from_slice(py, &res.x))?;
     let std: Vec<f64> = res.parameters[..rn]
         .iter()
         .map(|p| p.std_error.unwrap_or(f64::NAN))
         .collect();
-    out.set_item("std", std)?;
+    out.set_item("std", PyArray1::from_vec(py, std))?;
     out.set_item(
         "free",
         res.free
