@@ -378,10 +378,10 @@ pub(crate) fn factor_from_gram(G: MatRef<'_, f64>, m: usize, spectral: bool) -> 
 }
 
 /// Eigenvalues of the symmetric tridiagonal matrix with diagonal `d` and off-diagonal `e` (`e[i]` couples rows `i`
-/// and `i + 1`; `e.len() == d.len()`, the last entry is workspace), in place into `d` (unsorted): the implicit QL
-/// algorithm with Wilkinson shifts (EISPACK `tql1`, as in Numerical Recipes' `tqli`), O(n²). nalgebra's and faer's
-/// eigenvalue-only paths take 20–30 µs at n = 26 (mostly this step), this one a few µs. For the scaled Gram matrices
-/// of the engine (unit diagonal, entries ≤ 1): `hypot` is replaced by a plain square root.
+/// and `i + 1`; `e.len() == d.len()`, the last entry is workspace), in place into `d` (unsorted): the rational
+/// (square-root-free) QL algorithm of Pal, Walker and Kahan with implicit shifts (EISPACK `tqlrat`), O(n²), on the
+/// squared off-diagonal. nalgebra's and faer's eigenvalue-only paths take 20–30 µs at n = 26 (mostly this step); this
+/// one about 9 µs, the plain QL (`tql1`) 15.
 ///
 /// # Errors
 /// [`IdentifyError::Linalg`] if an eigenvalue needs more than 60 iterations (never for finite input).
@@ -393,59 +393,74 @@ pub(crate) fn tridiagonal_eigenvalues(d: &mut [f64], e: &mut [f64]) -> Result<()
     if n == 0 {
         return Ok(());
     }
+    // e becomes the squared off-diagonal e².
+    for v in e.iter_mut() {
+        *v *= *v;
+    }
     e[n - 1] = 0.0;
+    let (mut f, mut t, mut b, mut c) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     for l in 0..n {
-        let mut iter = 0;
-        loop {
-            let mut m = l;
-            while m + 1 < n {
-                let dd = d[m].abs() + d[m + 1].abs();
-                if e[m].abs() <= f64::EPSILON * dd {
-                    break;
-                }
-                m += 1;
-            }
-            if m == l {
-                break;
-            }
-            iter += 1;
-            if iter > 60 {
-                return Err(svd_err("tridiagonal QL iteration did not converge"));
-            }
-            // Plain square roots instead of `hypot` (a slow library call): the entries of a unit-diagonal Gram
-            // matrix are far from overflow and underflow.
-            let mut g = (d[l + 1] - d[l]) / (2.0 * e[l]);
-            let mut r = (g * g + 1.0).sqrt();
-            g = d[m] - d[l] + e[l] / (g + r.copysign(g));
-            let (mut s, mut c, mut p) = (1.0, 1.0, 0.0);
-            let mut deflated = false;
-            for i in (l..m).rev() {
-                let f = s * e[i];
-                let b = c * e[i];
-                r = (f * f + g * g).sqrt();
-                e[i + 1] = r;
-                if r == 0.0 {
-                    // Underflow: split the matrix here and restart.
-                    d[i + 1] -= p;
-                    e[m] = 0.0;
-                    deflated = true;
-                    break;
-                }
-                s = f / r;
-                c = g / r;
-                g = d[i + 1] - p;
-                r = (d[i] - g) * s + 2.0 * c * b;
-                p = s * r;
-                d[i + 1] = g + p;
-                g = c * r - b;
-            }
-            if deflated {
-                continue;
-            }
-            d[l] -= p;
-            e[l] = g;
-            e[m] = 0.0;
+        let h0 = d[l].abs() + e[l].sqrt();
+        if t < h0 {
+            t = h0;
+            b = f64::EPSILON * t;
+            c = b * b;
         }
+        // Look for a small squared off-diagonal element.
+        let mut m = l;
+        while m + 1 < n && e[m] > c {
+            m += 1;
+        }
+        if m != l {
+            let mut iter = 0;
+            loop {
+                iter += 1;
+                if iter > 60 {
+                    return Err(svd_err("tridiagonal QL iteration did not converge"));
+                }
+                // Shift (plain square roots: the scaled Gram matrices are far from overflow).
+                let s0 = e[l].sqrt();
+                let g0 = d[l];
+                let p0 = (d[l + 1] - g0) / (2.0 * s0);
+                let r0 = (p0 * p0 + 1.0).sqrt();
+                d[l] = s0 / (p0 + r0.copysign(p0));
+                let h1 = g0 - d[l];
+                for di in d[l + 1..].iter_mut() {
+                    *di -= h1;
+                }
+                f += h1;
+                // Rational QL transformation.
+                let mut g = d[m];
+                if g == 0.0 {
+                    g = b;
+                }
+                let mut h = g;
+                let mut s = 0.0;
+                for i in (l..m).rev() {
+                    let p = g * h;
+                    let r = p + e[i];
+                    e[i + 1] = s * r;
+                    s = e[i] / r;
+                    d[i + 1] = h + s * (h + d[i]);
+                    g = d[i] - e[i] / g;
+                    if g == 0.0 {
+                        g = b;
+                    }
+                    h = g * p / r;
+                }
+                e[l] = s * g;
+                d[l] = h;
+                // Convergence, guarded against underflow.
+                if h == 0.0 || e[l].abs() <= (c / h).abs() {
+                    break;
+                }
+                e[l] *= h;
+                if e[l] == 0.0 {
+                    break;
+                }
+            }
+        }
+        d[l] += f;
     }
     Ok(())
 }
