@@ -86,7 +86,8 @@ class Identifiability:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Identifiability:
-        return cls(**{k: d[k] for k in cls.__dataclass_fields__})
+        # Lists are copied: the native layer shares one list of names between entries.
+        return cls(**{k: list(v) if isinstance(v := d[k], list) else v for k in cls.__dataclass_fields__})
 
     def to_dict(self) -> dict[str, Any]:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
@@ -496,7 +497,7 @@ def calibrate(
         nominal=robot.nominal,
         initial=robot.values,
         std=np.asarray(raw["std"], dtype=float),
-        free=raw["free"],
+        free=list(raw["free"]),
         covariance=np.asarray(raw["covariance"], dtype=float),
         correlation=np.asarray(raw["correlation"], dtype=float),
         identifiable=raw["identifiable"],

@@ -173,9 +173,15 @@ fn descriptions(v: &[Direction]) -> Vec<String> {
         .collect()
 }
 
-fn ident_dict<'py>(py: Python<'py>, a: &Identifiability) -> PyResult<Bound<'py, PyDict>> {
+/// The analysis as a dict; `names` is the Python list of `a.parameter_names` (one list object serves every entry
+/// naming the free parameters: the Python layer copies what it keeps).
+fn ident_dict<'py>(
+    py: Python<'py>,
+    a: &Identifiability,
+    names: &Bound<'py, PyList>,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("parameter_names", a.parameter_names.clone())?;
+    d.set_item("parameter_names", names)?;
     d.set_item("column_scale", a.column_scale.clone())?;
     d.set_item("singular_values", a.singular_values.clone())?;
     d.set_item("condition_number", a.condition_number)?;
@@ -186,7 +192,11 @@ fn ident_dict<'py>(py: Python<'py>, a: &Identifiability) -> PyResult<Bound<'py, 
     d.set_item("threshold_rule", format!("{:?}", a.threshold_rule))?;
     d.set_item("null_directions", descriptions(&a.null_directions))?;
     d.set_item("weak_directions", descriptions(&a.weak_directions))?;
-    d.set_item("base_parameters", a.base_parameters.clone())?;
+    if a.base_parameters == a.parameter_names {
+        d.set_item("base_parameters", names)?;
+    } else {
+        d.set_item("base_parameters", a.base_parameters.clone())?;
+    }
     d.set_item(
         "dropped",
         a.dropped
@@ -356,6 +366,7 @@ pub fn identify<'py>(
     // points) follow and are reported under their own names in `free`/`x_model`.
     let rn = r.parameters().len().min(res.x.len());
     let out = PyDict::new(py);
+    let names = PyList::new(py, &res.after.parameter_names)?;
     out.set_item("x", PyArray1::from_slice(py, &res.x[..rn]))?;
     out.set_item("x_model", PyArray1::from_slice(py, &res.x))?;
     let std: Vec<f64> = res.parameters[..rn]
@@ -363,13 +374,7 @@ pub fn identify<'py>(
         .map(|p| p.std_error.unwrap_or(f64::NAN))
         .collect();
     out.set_item("std", PyArray1::from_vec(py, std))?;
-    out.set_item(
-        "free",
-        res.free
-            .iter()
-            .map(|&k| res.parameters[k].name.clone())
-            .collect::<Vec<_>>(),
-    )?;
+    out.set_item("free", &names)?; // the free parameters' names, column order
     out.set_item(
         "identifiable",
         res.free
@@ -401,8 +406,8 @@ pub fn identify<'py>(
     out.set_item("iterations", res.iterations)?;
     out.set_item("fully_identified", res.fully_identified)?;
     out.set_item("unidentifiable", res.unidentifiable.clone())?;
-    out.set_item("before", ident_dict(py, &res.before)?)?;
-    out.set_item("after", ident_dict(py, &res.after)?)?;
+    out.set_item("before", ident_dict(py, &res.before, &names)?)?;
+    out.set_item("after", ident_dict(py, &res.after, &names)?)?;
     out.set_item("residuals_before", stats_dict(py, &res.residuals_before)?)?;
     out.set_item("residuals_after", stats_dict(py, &res.residuals_after)?)?;
     out.set_item("sigma2", res.sigma2)?;
