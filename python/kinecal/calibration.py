@@ -87,7 +87,8 @@ class Identifiability:
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Identifiability:
         # Lists are copied: the native layer shares one list of names between entries.
-        return cls(**{k: list(v) if isinstance(v := d[k], list) else v for k in cls.__dataclass_fields__})
+        kw: dict[str, Any] = {k: list(v) if isinstance(v := d[k], list) else v for k in cls.__dataclass_fields__}
+        return cls(**kw)
 
     def to_dict(self) -> dict[str, Any]:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
