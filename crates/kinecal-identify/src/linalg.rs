@@ -169,14 +169,11 @@ fn small_col_piv_qr(a: MatRef<'_, f64>) -> (Mat<f64>, Vec<usize>) {
     (r, fwd)
 }
 
-/// Factor `a` = `[J_w | r_w]` (m × (n+1)) with unit-norm column scaling; `a` is overwritten. `gram` selects the
-/// Gram path (see [`Factorization`]).
-pub(crate) fn factor(mut a: Mat<f64>, gram: bool) -> Result<Factor> {
+/// The QR path: factor `a` = `[J_w | r_w]` (m × (n+1)) with unit-norm column scaling; `a` is overwritten. (The
+/// Gram path starts from the normal equations instead: [`factor_from_gram`].)
+pub(crate) fn factor(mut a: Mat<f64>) -> Result<Factor> {
     let m = a.nrows();
     let n = a.ncols().saturating_sub(1);
-    if gram && m > 0 && n > 0 {
-        return factor_gram(a);
-    }
     let mut col_norm = vec![0.0; n];
     for (k, cn) in col_norm.iter_mut().enumerate() {
         *cn = a.col(k).norm_l2();
@@ -286,7 +283,9 @@ pub(crate) fn factor(mut a: Mat<f64>, gram: bool) -> Result<Factor> {
     })
 }
 
-/// The Gram path from the tall matrix `a = [J_w | r_w]`: one matrix product, then [`factor_from_gram`].
+/// The Gram path from the tall matrix `a = [J_w | r_w]`: one matrix product, then [`factor_from_gram`] (the tests'
+/// reference for the two paths' agreement; the engine gets the Gram matrix from the model).
+#[cfg(test)]
 fn factor_gram(a: Mat<f64>) -> Result<Factor> {
     let m = a.nrows();
     let n = a.ncols() - 1;
@@ -579,38 +578,6 @@ impl Factor {
         out.iter().all(|v| v.is_finite()).then_some(out)
     }
 
-    /// `s_1²`, the largest eigenvalue of `J_sᵀJ_s`: exact once spectral, else by 20 power iterations on `G_s`
-    /// (ample for an initial damping; no spectrum needed).
-    pub fn s_max_sq_estimate(&self) -> f64 {
-        if self.spectral || self.has_values {
-            return self.s_max() * self.s_max();
-        }
-        let n = self.n;
-        let mut v: Vec<f64> = (0..n).map(|i| 1.0 + 0.01 * i as f64).collect();
-        let mut w = vec![0.0; n];
-        let mut lam = 0.0;
-        for _ in 0..20 {
-            let nv = v.iter().map(|a| a * a).sum::<f64>().sqrt();
-            if nv == 0.0 {
-                return 0.0;
-            }
-            for (j, wj) in w.iter_mut().enumerate() {
-                // G_s is symmetric: column j is row j, contiguous.
-                *wj = self
-                    .gs
-                    .col(j)
-                    .iter()
-                    .zip(&v)
-                    .map(|(g, x)| g * x)
-                    .sum::<f64>()
-                    / nv;
-            }
-            lam = w.iter().map(|a| a * a).sum::<f64>().sqrt();
-            std::mem::swap(&mut v, &mut w);
-        }
-        lam
-    }
-
     /// Largest singular value.
     pub fn s_max(&self) -> f64 {
         self.s.first().copied().unwrap_or(0.0)
@@ -790,8 +757,8 @@ mod tests {
                     a[(i, 3)] = 0.0;
                 }
             }
-            let f = factor(a.clone(), false).unwrap();
-            let fg = factor(a.clone(), true).unwrap();
+            let f = factor(a.clone()).unwrap();
+            let fg = factor_gram(a.clone()).unwrap();
             let js = Mat::from_fn(m, n, |i, j| a[(i, j)] / f.scale[j]);
             let svd = js.as_ref().thin_svd().unwrap();
             let sd = svd.S().column_vector();

@@ -557,7 +557,7 @@ pub(crate) fn factor_cols<M: Model + ?Sized>(
         ))
     } else {
         let (r, a) = evaluate(model, x, free, block_w)?;
-        Ok((r, factor(a, false)?))
+        Ok((r, factor(a)?))
     }
 }
 
@@ -633,7 +633,7 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
         }
         let (_, a) = evaluate(self.model, x, &self.free, block_w)?;
         if !self.bounded {
-            return Ok((factor(a, false)?, (0..n).collect()));
+            return Ok((factor(a)?, (0..n).collect()));
         }
         let cols = self.inactive(x, |c| {
             a.col(c)
@@ -643,7 +643,7 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                 .sum()
         });
         if cols.len() == n {
-            return Ok((factor(a, false)?, cols));
+            return Ok((factor(a)?, cols));
         }
         let m = a.nrows();
         let sub = Mat::from_fn(m, cols.len() + 1, |i, j| {
@@ -653,7 +653,7 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                 a[(i, n)]
             }
         });
-        Ok((factor(sub, false)?, cols))
+        Ok((factor(sub)?, cols))
     }
 
     /// The free columns not held at a bound; `grad(c)` is the `c`-th entry of `J_wᵀ r_w`.
@@ -699,7 +699,8 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                 last: (f, cols),
             });
         }
-        let mut mu = MU0 * f.s_max_sq_estimate();
+        f.ensure_values()?;
+        let mut mu = MU0 * f.s_max() * f.s_max();
         let mut nu = 2.0;
         let mut rtrial = vec![0.0; model.n_residuals()];
         // Fast mode: while steps still reduce the cost substantially, a trial point is evaluated with its
