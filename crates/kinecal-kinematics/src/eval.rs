@@ -824,6 +824,36 @@ fn for_each_frame(program: &Program, q: &[f64], mut sink: impl FnMut(usize, &Fra
     }
 }
 
+/// The recorded forward pass (frame and per-element axes and origins) of every configuration of a checked batch,
+/// for the Jacobian kernels: SIMD groups of [`JAC_LANES`] first, `group(first, frame, record, joints)`, then the
+/// remainder one by one, `one(index, frame, record, joints)`; both write through `out`.
+fn for_each_recorded<S>(
+    program: &Program,
+    q: &[f64],
+    out: &mut S,
+    mut group: impl FnMut(&mut S, usize, &FrameT<V4>, &[[V4; 6]], &[V4]),
+    mut one: impl FnMut(&mut S, usize, &Frame, &[[f64; 6]], &[f64]),
+) {
+    let nj = program.n_joints;
+    let mut ws = Workspace::new(program);
+    let groups = q.chunks_exact(JAC_LANES * nj);
+    let rest = groups.remainder();
+    let mut i = 0;
+    for g in groups {
+        for j in 0..nj {
+            ws.q4j[j] = V4::from(std::array::from_fn::<f64, JAC_LANES, _>(|l| g[l * nj + j]));
+        }
+        let f = program.run::<V4, true>(&ws.q4j[..nj], &mut ws.rec4);
+        group(out, i, &f, &ws.rec4, &ws.q4j[..nj]);
+        i += JAC_LANES;
+    }
+    for qi in rest.chunks_exact(nj) {
+        let f = program.run::<f64, true>(qi, &mut ws.rec);
+        one(out, i, &f, &ws.rec, qi);
+        i += 1;
+    }
+}
+
 /// Batch identification Jacobian: for `n` configurations writes the stacked `(rows·n) × m` Jacobian, row-major, into
 /// `jac` (row `rows·i + k` is component k of configuration i), and, if given, the `n` end frames as row-major 4 × 4
 /// matrices into `poses` (`16 n`).
@@ -835,7 +865,7 @@ pub fn identification_jacobian_batch(
     q: &[f64],
     kind: JacobianKind,
     jac: &mut [f64],
-    mut poses: Option<&mut [f64]>,
+    poses: Option<&mut [f64]>,
 ) -> Result<()> {
     let nj = program.n_joints;
     let n = check_joints(q, nj)?;
@@ -857,47 +887,39 @@ pub fn identification_jacobian_batch(
             ));
         }
     }
-    let mut ws = Workspace::new(program);
     let block = rows * m;
-    let groups = q.chunks_exact(JAC_LANES * nj);
-    let rest = groups.remainder();
-    let mut i = 0;
-    for g in groups {
-        for j in 0..nj {
-            ws.q4j[j] = V4::from(std::array::from_fn::<f64, JAC_LANES, _>(|l| g[l * nj + j]));
-        }
-        let f = program.run::<V4, true>(&ws.q4j[..nj], &mut ws.rec4);
-        let out = &mut jac[i * block..(i + JAC_LANES) * block];
-        let q4 = &ws.q4j;
-        program.columns(
-            &f,
-            &ws.rec4,
-            |j| q4[j],
-            kind,
-            |r, c, v| {
-                let a = v.to_array();
-                let o = r * m + c;
-                for (l, x) in a.into_iter().enumerate() {
-                    out[l * block + o] = x;
+    for_each_recorded(
+        program,
+        q,
+        &mut (jac, poses),
+        |(jac, poses), i, f, rec, q4| {
+            let out = &mut jac[i * block..(i + JAC_LANES) * block];
+            program.columns(
+                f,
+                rec,
+                |j| q4[j],
+                kind,
+                |r, c, v| {
+                    let o = r * m + c;
+                    for (l, x) in v.to_array().into_iter().enumerate() {
+                        out[l * block + o] = x;
+                    }
+                },
+            );
+            if let Some(p) = poses.as_deref_mut() {
+                for (l, fl) in f.lanes().iter().enumerate() {
+                    p[16 * (i + l)..16 * (i + l) + 16].copy_from_slice(&fl.to_matrix_row_major());
                 }
-            },
-        );
-        if let Some(p) = poses.as_deref_mut() {
-            for (l, fl) in f.lanes().iter().enumerate() {
-                p[16 * (i + l)..16 * (i + l) + 16].copy_from_slice(&fl.to_matrix_row_major());
             }
-        }
-        i += JAC_LANES;
-    }
-    for qi in rest.chunks_exact(nj) {
-        let f = program.run::<f64, true>(qi, &mut ws.rec);
-        let out = &mut jac[i * block..(i + 1) * block];
-        program.columns(&f, &ws.rec, |j| qi[j], kind, |r, c, v| out[r * m + c] = v);
-        if let Some(p) = poses.as_deref_mut() {
-            p[16 * i..16 * i + 16].copy_from_slice(&f.to_matrix_row_major());
-        }
-        i += 1;
-    }
+        },
+        |(jac, poses), i, f, rec, qi| {
+            let out = &mut jac[i * block..(i + 1) * block];
+            program.columns(f, rec, |j| qi[j], kind, |r, c, v| out[r * m + c] = v);
+            if let Some(p) = poses.as_deref_mut() {
+                p[16 * i..16 * i + 16].copy_from_slice(&f.to_matrix_row_major());
+            }
+        },
+    );
     Ok(())
 }
 
@@ -919,7 +941,7 @@ pub fn identification_jacobian_blocked(
     kind: JacobianKind,
     jac: &mut [f64],
     ld: usize,
-    mut positions: Option<&mut [f64]>,
+    positions: Option<&mut [f64]>,
 ) -> Result<()> {
     let nj = program.n_joints;
     let n = check_joints(q, nj)?;
@@ -949,49 +971,42 @@ pub fn identification_jacobian_blocked(
             ));
         }
     }
-    let mut ws = Workspace::new(program);
-    let groups = q.chunks_exact(JAC_LANES * nj);
-    let rest = groups.remainder();
-    let mut i = 0;
-    for g in groups {
-        for j in 0..nj {
-            ws.q4j[j] = V4::from(std::array::from_fn::<f64, JAC_LANES, _>(|l| g[l * nj + j]));
-        }
-        let f = program.run::<V4, true>(&ws.q4j[..nj], &mut ws.rec4);
-        let q4 = &ws.q4j;
-        program.columns(
-            &f,
-            &ws.rec4,
-            |j| q4[j],
-            kind,
-            |r, c, v| {
-                let o = c * ld + r * n + i;
-                jac[o..o + JAC_LANES].copy_from_slice(&v.to_array());
-            },
-        );
-        if let Some(p) = positions.as_deref_mut() {
-            for (k, t) in f.t.iter().enumerate() {
-                p[k * n + i..k * n + i + JAC_LANES].copy_from_slice(&t.to_array());
+    for_each_recorded(
+        program,
+        q,
+        &mut (jac, positions),
+        |(jac, positions), i, f, rec, q4| {
+            program.columns(
+                f,
+                rec,
+                |j| q4[j],
+                kind,
+                |r, c, v| {
+                    let o = c * ld + r * n + i;
+                    jac[o..o + JAC_LANES].copy_from_slice(&v.to_array());
+                },
+            );
+            if let Some(p) = positions.as_deref_mut() {
+                for (k, t) in f.t.iter().enumerate() {
+                    p[k * n + i..k * n + i + JAC_LANES].copy_from_slice(&t.to_array());
+                }
             }
-        }
-        i += JAC_LANES;
-    }
-    for qi in rest.chunks_exact(nj) {
-        let f = program.run::<f64, true>(qi, &mut ws.rec);
-        program.columns(
-            &f,
-            &ws.rec,
-            |j| qi[j],
-            kind,
-            |r, c, v| jac[c * ld + r * n + i] = v,
-        );
-        if let Some(p) = positions.as_deref_mut() {
-            for (k, t) in f.t.iter().enumerate() {
-                p[k * n + i] = *t;
+        },
+        |(jac, positions), i, f, rec, qi| {
+            program.columns(
+                f,
+                rec,
+                |j| qi[j],
+                kind,
+                |r, c, v| jac[c * ld + r * n + i] = v,
+            );
+            if let Some(p) = positions.as_deref_mut() {
+                for (k, t) in f.t.iter().enumerate() {
+                    p[k * n + i] = *t;
+                }
             }
-        }
-        i += 1;
-    }
+        },
+    );
     Ok(())
 }
 
