@@ -200,11 +200,10 @@ impl<T: Lane> FrameT<T> {
         }
     }
 
-    /// Rotate about local axis `axis` (0, 1, 2). Each axis gets its own statically indexed body so that the
-    /// frame can stay in registers.
+    /// Rotate about local axis `A` (0, 1, 2), statically indexed so that the frame can stay in registers.
     #[inline(always)]
-    fn rotate(&mut self, axis: u8, c: T, s: T) {
-        match axis {
+    fn rotate_about<const A: usize>(&mut self, c: T, s: T) {
+        match A {
             0 => self.rotate_mix::<1, 2>(c, s),
             1 => self.rotate_mix::<2, 0>(c, s),
             _ => self.rotate_mix::<0, 1>(c, s),
@@ -227,15 +226,6 @@ impl<T: Lane> FrameT<T> {
             c.fma(b[1], ns * a[1]),
             c.fma(b[2], ns * a[2]),
         ];
-    }
-
-    #[inline(always)]
-    fn translate(&mut self, axis: u8, v: T) {
-        match axis {
-            0 => self.translate_along::<0>(v),
-            1 => self.translate_along::<1>(v),
-            _ => self.translate_along::<2>(v),
-        }
     }
 
     #[inline(always)]
@@ -312,6 +302,9 @@ const NONE: u32 = u32::MAX;
 struct Op {
     /// 0..3 rotation about x/y/z; 3..6 translation along x/y/z.
     kind: u8,
+    /// What the element loop does: `kind`, or 6..9 for an identified element whose value is zero (the identity:
+    /// only its record, axis `exec − 6`, is kept).
+    exec: u8,
     /// Joint index, or NONE for a constant.
     joint: u32,
     gain: f64,
@@ -327,6 +320,17 @@ struct Op {
     rec: u32,
 }
 
+/// How to form one Jacobian column from a recorded pass.
+#[derive(Clone, Copy, Debug)]
+struct ColPlan {
+    /// Record slot of the owning element, or NONE for a column no element owns (zero).
+    rec: u32,
+    /// Rotation (`w × (p − o)`) or translation (`w`) element.
+    rot: bool,
+    /// Joint whose value multiplies the column (a gain parameter), or NONE.
+    joint: u32,
+}
+
 /// A robot compiled for fast repeated evaluation: constants folded, sines and cosines of constant angles
 /// precomputed, zero elements dropped, the constant prefix (usually the base frame) fused into the start frame.
 ///
@@ -335,10 +339,16 @@ struct Op {
 pub struct Program {
     init: Frame,
     ops: Vec<Op>,
-    /// Indices into `ops` of the ops that own Jacobian columns.
-    col_ops: Vec<usize>,
+    /// The elements that own Jacobian columns (also those folded into `init`).
+    col_ops: Vec<Op>,
+    /// Records of the identified elements folded into `init` (before the first joint): constant, written once.
+    const_rec: Vec<(u32, [f64; 6])>,
+    /// Indices into `ops` of the joint elements.
+    joint_ops: Vec<usize>,
     /// Jacobian columns no op owns (parameters outside the span): always zero.
     zero_cols: Vec<usize>,
+    /// Per Jacobian column, how to form it.
+    col_plan: Vec<ColPlan>,
     n_joints: usize,
     n_cols: usize,
     n_rec: usize,
@@ -355,6 +365,7 @@ pub struct Workspace {
     rec: Vec<[f64; 6]>,
     rec4: Vec<[V4; 6]>,
     q4j: Vec<V4>,
+    jv4: Vec<[V4; 2]>,
     q4: Vec<V>,
 }
 
@@ -373,6 +384,7 @@ impl Workspace {
         if self.q4.len() < program.n_joints {
             self.q4.resize(program.n_joints, V::ZERO);
             self.q4j.resize(program.n_joints, V4::ZERO);
+            self.jv4.resize(program.n_joints, [V4::ZERO; 2]);
         }
     }
 }
@@ -448,6 +460,8 @@ impl Program {
         let mut init = Frame::IDENTITY;
         let mut n_rec = 0u32;
         let mut in_prefix = true;
+        let mut col_ops: Vec<Op> = Vec::new();
+        let mut const_rec: Vec<(u32, [f64; 6])> = Vec::new();
         for e in &elems[start..end] {
             let kind = e.axis as u8
                 + if e.motion == Motion::Translation {
@@ -457,6 +471,7 @@ impl Program {
                 };
             let mut op = Op {
                 kind,
+                exec: kind,
                 joint: NONE,
                 gain: 0.0,
                 value: 0.0,
@@ -498,39 +513,76 @@ impl Program {
                     joint_rec[op.joint as usize] = op.rec;
                 }
             }
-            if op.joint == NONE && !needs_rec {
-                if op.value == 0.0 {
+            if op.col != NONE || op.col_gain != NONE {
+                col_ops.push(op);
+            }
+            let constant = op.joint == NONE;
+            if constant && in_prefix {
+                // Before the first joint every frame is the same for all configurations: fold the element into the
+                // start frame, and its record (if any) into the constant records.
+                if op.value != 0.0 {
+                    apply_const(&mut init, &op);
+                }
+                if needs_rec {
+                    let w = init.r[(op.kind % 3) as usize];
+                    const_rec.push((op.rec, [w[0], w[1], w[2], init.t[0], init.t[1], init.t[2]]));
+                }
+                continue;
+            }
+            if constant && op.value == 0.0 {
+                if !needs_rec {
                     continue; // identity element
                 }
-                if in_prefix {
-                    apply_const(&mut init, &op);
-                    continue;
-                }
-            } else {
+                op.exec = 6 + op.kind % 3; // the identity, recorded
+            }
+            if !constant {
                 in_prefix = false;
             }
             ops.push(op);
         }
-        let col_ops: Vec<usize> = ops
-            .iter()
-            .enumerate()
-            .filter(|(_, o)| o.col != NONE || o.col_gain != NONE)
-            .map(|(i, _)| i)
-            .collect();
+        let joint_ops = (0..ops.len()).filter(|&i| ops[i].joint != NONE).collect();
         let mut owned = vec![false; columns.len()];
-        for &i in &col_ops {
-            for c in [ops[i].col, ops[i].col_gain] {
+        for op in &col_ops {
+            for c in [op.col, op.col_gain] {
                 if c != NONE {
                     owned[c as usize] = true;
                 }
             }
         }
         let zero_cols = (0..columns.len()).filter(|&c| !owned[c]).collect();
+        let mut col_plan = vec![
+            ColPlan {
+                rec: NONE,
+                rot: false,
+                joint: NONE,
+            };
+            columns.len()
+        ];
+        for op in &col_ops {
+            let rot = op.kind < 3;
+            if op.col != NONE {
+                col_plan[op.col as usize] = ColPlan {
+                    rec: op.rec,
+                    rot,
+                    joint: NONE,
+                };
+            }
+            if op.col_gain != NONE {
+                col_plan[op.col_gain as usize] = ColPlan {
+                    rec: op.rec,
+                    rot,
+                    joint: op.joint,
+                };
+            }
+        }
         Ok(Program {
             init,
             ops,
             col_ops,
+            const_rec,
+            joint_ops,
             zero_cols,
+            col_plan,
             n_joints: nj,
             n_cols: columns.len(),
             n_rec: n_rec as usize,
@@ -552,29 +604,114 @@ impl Program {
 
     #[inline(always)]
     fn run<T: Lane, const REC: bool>(&self, q: &[T], rec: &mut [[T; 6]]) -> FrameT<T> {
+        self.run_with::<T, REC, false>(q, &[], rec)
+    }
+
+    /// The joint elements' values `[cos, sin]` (revolute) or `[d, 0]` (prismatic), per joint: computed ahead of
+    /// the element loop so that it holds no sine evaluation (fewer live registers: the frame stays in them).
+    #[inline(always)]
+    fn joint_values<T: Lane>(&self, q: &[T], out: &mut [[T; 2]]) {
+        for &i in &self.joint_ops {
+            let op = &self.ops[i];
+            let j = op.joint as usize;
+            let v = T::splat(op.gain) * q[j] + T::splat(op.value);
+            out[j] = if op.kind < 3 {
+                let (s, c) = v.sin_cos();
+                [c, s]
+            } else {
+                [v, T::splat(0.0)]
+            };
+        }
+    }
+
+    /// The element loop. With `PRE`, `jv` holds [`Program::joint_values`] and `q` is not read.
+    #[inline(always)]
+    fn run_with<T: Lane, const REC: bool, const PRE: bool>(
+        &self,
+        q: &[T],
+        jv: &[[T; 2]],
+        rec: &mut [[T; 6]],
+    ) -> FrameT<T> {
         let mut f = FrameT::<T>::splat(&self.init);
         for op in &self.ops {
-            if op.joint == NONE {
-                if op.kind < 3 {
-                    f.rotate(op.kind, T::splat(op.c), T::splat(op.s));
-                } else {
-                    f.translate(op.kind - 3, T::splat(op.value));
-                }
-            } else {
-                let v = T::splat(op.gain) * q[op.joint as usize] + T::splat(op.value);
-                if op.kind < 3 {
-                    let (s, c) = v.sin_cos();
-                    f.rotate(op.kind, c, s);
-                } else {
-                    f.translate(op.kind - 3, v);
-                }
-            }
-            if REC && op.rec != NONE {
-                let w = f.r[(op.kind % 3) as usize];
-                rec[op.rec as usize] = [w[0], w[1], w[2], f.t[0], f.t[1], f.t[2]];
+            // One statically indexed body per kind (the frame's columns are never indexed at run time, which would
+            // force the frame out of registers into memory).
+            match op.exec {
+                6 => Self::record::<T, REC, 0>(op, &f, rec),
+                7 => Self::record::<T, REC, 1>(op, &f, rec),
+                8 => Self::record::<T, REC, 2>(op, &f, rec),
+                0 => self.step::<T, REC, PRE, 0, true>(op, &mut f, q, jv, rec),
+                1 => self.step::<T, REC, PRE, 1, true>(op, &mut f, q, jv, rec),
+                2 => self.step::<T, REC, PRE, 2, true>(op, &mut f, q, jv, rec),
+                3 => self.step::<T, REC, PRE, 0, false>(op, &mut f, q, jv, rec),
+                4 => self.step::<T, REC, PRE, 1, false>(op, &mut f, q, jv, rec),
+                _ => self.step::<T, REC, PRE, 2, false>(op, &mut f, q, jv, rec),
             }
         }
-        f
+        if REC {
+            // An optimisation barrier: the Jacobian kernels read the frame lane by lane afterwards, and without it
+            // LLVM keeps the loop-carried frame as scalars, re-packing vectors at every element (measured: 25 %
+            // more instructions).
+            std::hint::black_box(f)
+        } else {
+            f
+        }
+    }
+
+    /// One elementary transform about or along local axis `A`, and its record (axis `A` and origin after it).
+    #[inline(always)]
+    fn step<T: Lane, const REC: bool, const PRE: bool, const A: usize, const ROT: bool>(
+        &self,
+        op: &Op,
+        f: &mut FrameT<T>,
+        q: &[T],
+        jv: &[[T; 2]],
+        rec: &mut [[T; 6]],
+    ) {
+        if op.joint == NONE {
+            if ROT {
+                f.rotate_about::<A>(T::splat(op.c), T::splat(op.s));
+            } else {
+                f.translate_along::<A>(T::splat(op.value));
+            }
+        } else if PRE {
+            let [a, b] = jv[op.joint as usize];
+            if ROT {
+                f.rotate_about::<A>(a, b);
+            } else {
+                f.translate_along::<A>(a);
+            }
+        } else {
+            let v = T::splat(op.gain) * q[op.joint as usize] + T::splat(op.value);
+            if ROT {
+                let (s, c) = v.sin_cos();
+                f.rotate_about::<A>(c, s);
+            } else {
+                f.translate_along::<A>(v);
+            }
+        }
+        Self::record::<T, REC, A>(op, f, rec);
+    }
+
+    /// The record of an element about or along local axis `A`: that axis and the origin, after the element.
+    #[inline(always)]
+    fn record<T: Lane, const REC: bool, const A: usize>(
+        op: &Op,
+        f: &FrameT<T>,
+        rec: &mut [[T; 6]],
+    ) {
+        if REC && op.rec != NONE {
+            let w = f.r[A];
+            rec[op.rec as usize] = [w[0], w[1], w[2], f.t[0], f.t[1], f.t[2]];
+        }
+    }
+
+    /// Write the constant records (elements before the first joint) into `rec`; the element loop never overwrites
+    /// them, so once per workspace and program suffices.
+    fn prime<T: Lane>(&self, rec: &mut [[T; 6]]) {
+        for (slot, v) in &self.const_rec {
+            rec[*slot as usize] = v.map(T::splat);
+        }
     }
 
     /// Forward kinematics of one configuration: the end frame in the world frame.
@@ -626,6 +763,7 @@ impl Program {
             ));
         }
         ws.fit(self);
+        self.prime(&mut ws.rec);
         let f = self.run::<f64, true>(q, &mut ws.rec);
         let qv = q;
         self.columns(&f, &ws.rec, |j| qv[j], kind, |r, c, v| jac[r * m + c] = v);
@@ -650,8 +788,7 @@ impl Program {
                 store(k, c, zero);
             }
         }
-        for &i in &self.col_ops {
-            let op = &self.ops[i];
+        for op in &self.col_ops {
             let r = rec[op.rec as usize];
             let col: [T; 6] = if op.kind < 3 {
                 let d = [p[0] - r[3], p[1] - r[4], p[2] - r[5]];
@@ -678,6 +815,45 @@ impl Program {
                 }
             }
         }
+    }
+
+    /// Column `cp` of the identification Jacobian (`R` = 3 position rows, or 6 with the rotation rows) from a
+    /// recorded pass whose end point is `p`; `qj(j)` gives joint j.
+    #[inline(always)]
+    fn column<T: Lane, const R: usize>(
+        cp: ColPlan,
+        p: &[T; 3],
+        rec: &[[T; 6]],
+        qj: impl Fn(usize) -> T,
+    ) -> [T; R] {
+        let zero = T::splat(0.0);
+        let mut col = [zero; R];
+        if cp.rec == NONE {
+            return col;
+        }
+        let r = rec[cp.rec as usize];
+        if cp.rot {
+            let d = [p[0] - r[3], p[1] - r[4], p[2] - r[5]];
+            col[0] = r[1] * d[2] - r[2] * d[1];
+            col[1] = r[2] * d[0] - r[0] * d[2];
+            col[2] = r[0] * d[1] - r[1] * d[0];
+            if R == 6 {
+                col[3] = r[0];
+                col[4] = r[1];
+                col[5] = r[2];
+            }
+        } else {
+            col[0] = r[0];
+            col[1] = r[1];
+            col[2] = r[2];
+        }
+        if cp.joint != NONE {
+            let qv = qj(cp.joint as usize);
+            for v in &mut col {
+                *v = *v * qv;
+            }
+        }
+        col
     }
 
     /// Forward kinematics and the geometric joint Jacobian of one configuration.
@@ -735,10 +911,13 @@ impl Program {
 
 #[inline(always)]
 fn apply_const(f: &mut Frame, op: &Op) {
-    if op.kind < 3 {
-        f.rotate(op.kind, op.c, op.s);
-    } else {
-        f.translate(op.kind - 3, op.value);
+    match op.kind {
+        0 => f.rotate_about::<0>(op.c, op.s),
+        1 => f.rotate_about::<1>(op.c, op.s),
+        2 => f.rotate_about::<2>(op.c, op.s),
+        3 => f.translate_along::<0>(op.value),
+        4 => f.translate_along::<1>(op.value),
+        _ => f.translate_along::<2>(op.value),
     }
 }
 
@@ -836,6 +1015,8 @@ fn for_each_recorded<S>(
 ) {
     let nj = program.n_joints;
     let mut ws = Workspace::new(program);
+    program.prime(&mut ws.rec4);
+    program.prime(&mut ws.rec);
     let groups = q.chunks_exact(JAC_LANES * nj);
     let rest = groups.remainder();
     let mut i = 0;
@@ -843,7 +1024,8 @@ fn for_each_recorded<S>(
         for j in 0..nj {
             ws.q4j[j] = V4::from(std::array::from_fn::<f64, JAC_LANES, _>(|l| g[l * nj + j]));
         }
-        let f = program.run::<V4, true>(&ws.q4j[..nj], &mut ws.rec4);
+        program.joint_values(&ws.q4j[..nj], &mut ws.jv4);
+        let f = program.run_with::<V4, true, true>(&[], &ws.jv4, &mut ws.rec4);
         group(out, i, &f, &ws.rec4, &ws.q4j[..nj]);
         i += JAC_LANES;
     }
@@ -851,6 +1033,51 @@ fn for_each_recorded<S>(
         let f = program.run::<f64, true>(qi, &mut ws.rec);
         one(out, i, &f, &ws.rec, qi);
         i += 1;
+    }
+}
+
+/// The row-major Jacobian blocks (`R × m` each) of one SIMD group into `out` (`JAC_LANES` blocks): four columns at a
+/// time, each row of them transposed in registers into the four configurations' rows (contiguous stores).
+#[inline(always)]
+fn group_rows<const R: usize>(
+    program: &Program,
+    f: &FrameT<V4>,
+    rec: &[[V4; 6]],
+    q4: &[V4],
+    out: &mut [f64],
+) {
+    let m = program.n_cols;
+    let block = R * m;
+    let (l0, rest) = out.split_at_mut(block);
+    let (l1, rest) = rest.split_at_mut(block);
+    let (l2, l3) = rest.split_at_mut(block);
+    let plan = &program.col_plan;
+    let quads = plan.chunks_exact(4);
+    let tail = quads.remainder();
+    for (k, cp) in quads.enumerate() {
+        let c0 = 4 * k;
+        let cols: [[V4; R]; 4] =
+            std::array::from_fn(|u| Program::column::<V4, R>(cp[u], &f.t, rec, |j| q4[j]));
+        for r in 0..R {
+            let t = V4::transpose([cols[0][r], cols[1][r], cols[2][r], cols[3][r]]);
+            let o = r * m + c0;
+            l0[o..o + 4].copy_from_slice(&t[0].to_array());
+            l1[o..o + 4].copy_from_slice(&t[1].to_array());
+            l2[o..o + 4].copy_from_slice(&t[2].to_array());
+            l3[o..o + 4].copy_from_slice(&t[3].to_array());
+        }
+    }
+    let c0 = m - tail.len();
+    for (k, &cp) in tail.iter().enumerate() {
+        let col = Program::column::<V4, R>(cp, &f.t, rec, |j| q4[j]);
+        for (r, v) in col.iter().enumerate() {
+            let a = v.to_array();
+            let o = r * m + c0 + k;
+            l0[o] = a[0];
+            l1[o] = a[1];
+            l2[o] = a[2];
+            l3[o] = a[3];
+        }
     }
 }
 
@@ -894,18 +1121,10 @@ pub fn identification_jacobian_batch(
         &mut (jac, poses),
         |(jac, poses), i, f, rec, q4| {
             let out = &mut jac[i * block..(i + JAC_LANES) * block];
-            program.columns(
-                f,
-                rec,
-                |j| q4[j],
-                kind,
-                |r, c, v| {
-                    let o = r * m + c;
-                    for (l, x) in v.to_array().into_iter().enumerate() {
-                        out[l * block + o] = x;
-                    }
-                },
-            );
+            match kind {
+                JacobianKind::Position => group_rows::<3>(program, f, rec, q4, out),
+                JacobianKind::Pose => group_rows::<6>(program, f, rec, q4, out),
+            }
             if let Some(p) = poses.as_deref_mut() {
                 for (l, fl) in f.lanes().iter().enumerate() {
                     p[16 * (i + l)..16 * (i + l) + 16].copy_from_slice(&fl.to_matrix_row_major());
