@@ -98,6 +98,9 @@ fn chunk_len(n: usize, threads: usize, min_chunk: usize) -> Option<usize> {
     Some(n.div_ceil(parts).next_multiple_of(CHUNK_ALIGN))
 }
 
+/// Output values per piece of a serial batch (see [`run_batch`]): 128 KiB, well inside L2.
+const PIECE_VALUES: usize = 16 * 1024;
+
 /// An output buffer: `width` values per configuration, reserved (empty) until [`run_batch`] fills it.
 struct Output {
     data: Vec<f64>,
@@ -137,12 +140,13 @@ struct Part<'a> {
     extra: Option<&'a mut [f64]>,
 }
 
-/// Zero-fill the reserved outputs to `n` configurations and run `kernel(joints, out, extra)` on them. Large batches
-/// (at least two chunks of `min_chunk` configurations, see [`chunk_len`]) are zero-filled and computed in parallel
-/// chunks on rayon's global pool (its size is `RAYON_NUM_THREADS`, or else the CPUs available to the process),
-/// smaller ones serially on the calling thread; the outputs are bit-identical either way. If a chunk fails, the
-/// whole batch is re-run serially and that result is returned, so an error names the same (first, global) row as a
-/// serial call.
+/// Fill the reserved outputs with `kernel(joints, out, extra)` for `n` configurations. Large batches (at least two
+/// chunks of `min_chunk` configurations, see [`chunk_len`]) are zero-filled and computed in parallel chunks on rayon's
+/// global pool (its size is `RAYON_NUM_THREADS`, or else the CPUs available to the process); smaller ones run serially
+/// on the calling thread in pieces of about [`PIECE_VALUES`] output values, each zero-extended just before it is
+/// computed (so it is still in cache). Chunks and pieces start at multiples of [`CHUNK_ALIGN`]: the outputs are
+/// bit-identical either way. If a chunk or piece fails, the whole batch is re-run serially and that result is returned,
+/// so an error names the same (first, global) row as a serial call.
 ///
 /// Outputs are `Vec`s zeroed here rather than numpy arrays: `numpy.zeros` zero-fills on one thread (≈ 25 ns per
 /// configuration for a 3 × 31 Jacobian, a quarter of the kernel's time), and numpy's transparent-hugepage advice for
@@ -159,22 +163,48 @@ fn run_batch<K>(
 where
     K: Fn(&[f64], &mut [f64], Option<&mut [f64]>) -> Result<(), KinematicsError> + Sync,
 {
-    let chunk = chunk_len(n, rayon::current_num_threads(), min_chunk)
-        .filter(|_| nj > 0 && q.len() == n * nj);
-    for o in std::iter::once(&mut *out).chain(extra.as_deref_mut()) {
-        let len = o.width * n;
-        o.data.clear();
-        match chunk {
-            Some(_) => o.data.par_extend(rayon::iter::repeat_n(0.0, len)),
-            None => o.data.resize(len, 0.0),
+    let shaped = nj > 0 && q.len() == n * nj;
+    let chunk = chunk_len(n, rayon::current_num_threads(), min_chunk).filter(|_| shaped);
+    let serial = |out: &mut Output, mut extra: Option<&mut Output>| {
+        for o in std::iter::once(&mut *out).chain(extra.as_deref_mut()) {
+            o.data.clear();
+            o.data.resize(o.width * n, 0.0);
         }
-    }
-    let serial = |out: &mut Output, extra: Option<&mut Output>| {
         kernel(q, &mut out.data, extra.map(|e| &mut e.data[..]))
     };
     let Some(len) = chunk else {
-        return serial(out, extra);
+        if !shaped {
+            return serial(out, extra);
+        }
+        // Serially in pieces whose outputs stay in cache: each piece is zero-extended just before the kernel
+        // overwrites it, one pass over memory instead of a zero-fill pass and a compute pass. A failing piece
+        // re-runs the batch whole, so the error names the global row.
+        let width = out.width + extra.as_deref().map_or(0, |e| e.width);
+        // Pieces start at multiples of CHUNK_ALIGN configurations, as parallel chunks do: the same SIMD groups.
+        let piece = (PIECE_VALUES / width.max(1)).next_multiple_of(CHUNK_ALIGN);
+        out.data.clear();
+        if let Some(e) = extra.as_deref_mut() {
+            e.data.clear();
+        }
+        for qp in q.chunks(piece * nj) {
+            let k = qp.len() / nj;
+            let at = out.data.len();
+            out.data.resize(at + k * out.width, 0.0);
+            let e = extra.as_deref_mut().map(|e| {
+                let at = e.data.len();
+                e.data.resize(at + k * e.width, 0.0);
+                &mut e.data[at..]
+            });
+            if kernel(qp, &mut out.data[at..], e).is_err() {
+                return serial(out, extra);
+            }
+        }
+        return Ok(());
     };
+    for o in std::iter::once(&mut *out).chain(extra.as_deref_mut()) {
+        o.data.clear();
+        o.data.par_extend(rayon::iter::repeat_n(0.0, o.width * n));
+    }
     // Every split below is in bounds: q has n × nj values and each output n × width.
     let mut parts = Vec::with_capacity(n.div_ceil(len));
     {
