@@ -17,6 +17,7 @@ use numpy::{
 use pyo3::exceptions::PyMemoryError;
 use pyo3::prelude::*;
 use rayon::prelude::*;
+use std::mem::MaybeUninit;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -133,22 +134,16 @@ impl Output {
     }
 }
 
-/// One chunk of a batch: its configurations and its rows of each output.
-struct Part<'a> {
-    q: &'a [f64],
-    out: &'a mut [f64],
-    extra: Option<&'a mut [f64]>,
-}
-
-/// Fill the reserved outputs with `kernel(joints, out, extra)` for `n` configurations. Large batches (at least two
-/// chunks of `min_chunk` configurations, see [`chunk_len`]) are zero-filled and computed in parallel chunks on rayon's
-/// global pool (its size is `RAYON_NUM_THREADS`, or else the CPUs available to the process); smaller ones run serially
-/// on the calling thread in pieces of about [`PIECE_VALUES`] output values, each zero-extended just before it is
-/// computed (so it is still in cache). Chunks and pieces start at multiples of [`CHUNK_ALIGN`]: the outputs are
-/// bit-identical either way. If a chunk or piece fails, the whole batch is re-run serially and that result is returned,
-/// so an error names the same (first, global) row as a serial call.
+/// Fill the reserved outputs with `kernel(joints, out, extra)` for `n` configurations, in pieces of about
+/// [`PIECE_VALUES`] output values that are zero-filled just before the kernel overwrites them (still in cache: one
+/// pass over memory, not a zero-fill pass and then a compute pass). Large batches (at least two chunks of `min_chunk`
+/// configurations, see [`chunk_len`]) run as parallel chunks on rayon's global pool (its size is
+/// `RAYON_NUM_THREADS`, or else the CPUs available to the process), smaller ones on the calling thread. Chunks and
+/// pieces start at multiples of [`CHUNK_ALIGN`], so the outputs are bit-identical either way. If a piece fails, the
+/// whole batch is re-run at once and that result is returned, so an error names the same (first, global) row as a
+/// serial call.
 ///
-/// Outputs are `Vec`s zeroed here rather than numpy arrays: `numpy.zeros` zero-fills on one thread (≈ 25 ns per
+/// Outputs are Rust `Vec`s rather than numpy arrays: `numpy.zeros` zero-fills on one thread (≈ 25 ns per
 /// configuration for a 3 × 31 Jacobian, a quarter of the kernel's time), and numpy's transparent-hugepage advice for
 /// arrays ≥ 4 MiB made fresh outputs 2–5× slower on the benchmark machine (benches/bench_fk.py).
 fn run_batch<K>(
@@ -163,79 +158,100 @@ fn run_batch<K>(
 where
     K: Fn(&[f64], &mut [f64], Option<&mut [f64]>) -> Result<(), KinematicsError> + Sync,
 {
-    let shaped = nj > 0 && q.len() == n * nj;
-    let chunk = chunk_len(n, rayon::current_num_threads(), min_chunk).filter(|_| shaped);
-    let serial = |out: &mut Output, mut extra: Option<&mut Output>| {
+    let whole = |out: &mut Output, mut extra: Option<&mut Output>| {
         for o in std::iter::once(&mut *out).chain(extra.as_deref_mut()) {
             o.data.clear();
             o.data.resize(o.width * n, 0.0);
         }
         kernel(q, &mut out.data, extra.map(|e| &mut e.data[..]))
     };
-    let Some(len) = chunk else {
-        if !shaped {
-            return serial(out, extra);
-        }
-        // Serially in pieces whose outputs stay in cache: each piece is zero-extended just before the kernel
-        // overwrites it, one pass over memory instead of a zero-fill pass and a compute pass. A failing piece
-        // re-runs the batch whole, so the error names the global row.
-        let width = out.width + extra.as_deref().map_or(0, |e| e.width);
-        // Pieces start at multiples of CHUNK_ALIGN configurations, as parallel chunks do: the same SIMD groups.
-        let piece = (PIECE_VALUES / width.max(1)).next_multiple_of(CHUNK_ALIGN);
-        out.data.clear();
-        if let Some(e) = extra.as_deref_mut() {
-            e.data.clear();
-        }
-        for qp in q.chunks(piece * nj) {
-            let k = qp.len() / nj;
-            let at = out.data.len();
-            out.data.resize(at + k * out.width, 0.0);
-            let e = extra.as_deref_mut().map(|e| {
-                let at = e.data.len();
-                e.data.resize(at + k * e.width, 0.0);
-                &mut e.data[at..]
-            });
-            if kernel(qp, &mut out.data[at..], e).is_err() {
-                return serial(out, extra);
-            }
-        }
-        return Ok(());
-    };
-    for o in std::iter::once(&mut *out).chain(extra.as_deref_mut()) {
-        o.data.clear();
-        o.data.par_extend(rayon::iter::repeat_n(0.0, o.width * n));
+    if nj == 0 || q.len() != n * nj {
+        return whole(out, extra); // the kernel reports the bad shape
     }
-    // Every split below is in bounds: q has n × nj values and each output n × width.
-    let mut parts = Vec::with_capacity(n.div_ceil(len));
-    {
-        let (mut q_rest, mut out_rest) = (q, &mut out.data[..]);
-        let mut extra_rest = extra.as_deref_mut().map(|e| (&mut e.data[..], e.width));
-        for start in (0..n).step_by(len) {
-            let k = len.min(n - start);
+    let (ow, ew) = (out.width, extra.as_deref().map_or(0, |e| e.width));
+    let piece = (PIECE_VALUES / (ow + ew).max(1)).next_multiple_of(CHUNK_ALIGN);
+    let chunk = chunk_len(n, rayon::current_num_threads(), min_chunk);
+    let done = {
+        for o in std::iter::once(&mut *out).chain(extra.as_deref_mut()) {
+            o.data.clear();
+        }
+        // Every split below is in bounds: q has n × nj values, and each output a capacity of at least n × width
+        // (`Output::reserve`).
+        let mut parts = Vec::new();
+        let mut o_rest = &mut out.data.spare_capacity_mut()[..ow * n];
+        let mut e_rest = extra
+            .as_deref_mut()
+            .map(|e| &mut e.data.spare_capacity_mut()[..ew * n]);
+        let mut q_rest = q;
+        for start in (0..n).step_by(chunk.unwrap_or(n).max(1)) {
+            let k = chunk.unwrap_or(n).min(n - start);
             let (qh, qt) = q_rest.split_at(k * nj);
-            let (oh, ot) = std::mem::take(&mut out_rest).split_at_mut(k * out.width);
-            let eh = match extra_rest.take() {
-                Some((e, w)) => {
-                    let (eh, et) = e.split_at_mut(k * w);
-                    extra_rest = Some((et, w));
-                    Some(eh)
-                }
-                None => None,
-            };
+            let (oh, ot) = std::mem::take(&mut o_rest).split_at_mut(k * ow);
+            let eh = e_rest.take().map(|e| {
+                let (eh, et) = e.split_at_mut(k * ew);
+                e_rest = Some(et);
+                eh
+            });
             parts.push(Part {
                 q: qh,
                 out: oh,
                 extra: eh,
             });
-            (q_rest, out_rest) = (qt, ot);
+            (q_rest, o_rest) = (qt, ot);
         }
+        let run = |p: Part<'_>| {
+            let (mut o_rest, mut e_rest) = (p.out, p.extra);
+            for qp in p.q.chunks(piece * nj) {
+                let k = qp.len() / nj;
+                let (oh, ot) = std::mem::take(&mut o_rest).split_at_mut(k * ow);
+                let eh = e_rest.take().map(|e| {
+                    let (eh, et) = e.split_at_mut(k * ew);
+                    e_rest = Some(et);
+                    zeroed(eh)
+                });
+                kernel(qp, zeroed(oh), eh)?;
+                o_rest = ot;
+            }
+            Ok::<(), KinematicsError>(())
+        };
+        if chunk.is_some() {
+            parts.into_par_iter().try_for_each(run)
+        } else {
+            parts.into_iter().try_for_each(run)
+        }
+    };
+    match done {
+        Ok(()) => {
+            // SAFETY: the parts tile the first `width × n` values of each output's capacity, and every part ran to the
+            // end, zero-filling (`zeroed`) each of its pieces before the kernel wrote it: all are initialised.
+            #[allow(unsafe_code)]
+            unsafe {
+                out.data.set_len(ow * n);
+                if let Some(e) = extra {
+                    e.data.set_len(ew * n);
+                }
+            }
+            Ok(())
+        }
+        Err(_) => whole(out, extra),
     }
-    let chunked = parts
-        .into_par_iter()
-        .try_for_each(|p| kernel(p.q, p.out, p.extra));
-    match chunked {
-        Ok(()) => Ok(()),
-        Err(_) => serial(out, extra),
+}
+
+/// One chunk of a batch: its configurations and its share of each output's (uninitialised) capacity.
+struct Part<'a> {
+    q: &'a [f64],
+    out: &'a mut [MaybeUninit<f64>],
+    extra: Option<&'a mut [MaybeUninit<f64>]>,
+}
+
+/// Zero-fill `s` and view it as initialised values.
+fn zeroed(s: &mut [MaybeUninit<f64>]) -> &mut [f64] {
+    s.fill(MaybeUninit::new(0.0));
+    // SAFETY: every element was initialised just above; `MaybeUninit<f64>` has the size, alignment and layout of
+    // `f64`.
+    #[allow(unsafe_code)]
+    unsafe {
+        &mut *(std::ptr::from_mut(s) as *mut [f64])
     }
 }
 
