@@ -298,12 +298,16 @@ impl_lanes!(V4, JAC_LANES);
 
 const NONE: u32 = u32::MAX;
 
+/// [`Op::exec`] flag: the element's record is kept.
+const EXEC_REC: u8 = 15;
+
 #[derive(Clone, Copy, Debug)]
 struct Op {
     /// 0..3 rotation about x/y/z; 3..6 translation along x/y/z.
     kind: u8,
-    /// What the element loop does: `kind`, or 6..9 for an identified element whose value is zero (the identity:
-    /// only its record, axis `exec − 6`, is kept).
+    /// What the element loop does, decided at compile time so that the loop does not test it: `3 · form + axis`
+    /// with form 0 constant rotation, 1 constant translation, 2 joint rotation, 3 joint translation, 4 identity
+    /// (an identified element whose value is zero: only its record is kept); plus [`EXEC_REC`] if it is recorded.
     exec: u8,
     /// Joint index, or NONE for a constant.
     joint: u32,
@@ -462,6 +466,8 @@ impl Program {
         let mut in_prefix = true;
         let mut col_ops: Vec<Op> = Vec::new();
         let mut const_rec: Vec<(u32, [f64; 6])> = Vec::new();
+        // Per local axis, a record slot that holds the current frame's axis, or NONE.
+        let mut axis_rec = [NONE; 3];
         for e in &elems[start..end] {
             let kind = e.axis as u8
                 + if e.motion == Motion::Translation {
@@ -506,9 +512,24 @@ impl Program {
                 op.c = c;
             }
             let needs_rec = op.col != NONE || op.col_gain != NONE || op.joint != NONE;
+            let constant = op.joint == NONE;
+            let folded = constant && in_prefix;
+            let axis = op.kind % 3;
+            let rot = op.kind < 3;
+            // A translation's columns need only its axis (its origin is never read). If a record after the last
+            // rotation about another axis already holds that axis, share its slot: nothing to store.
+            let shared = if needs_rec && !rot && !folded {
+                axis_rec[axis as usize]
+            } else {
+                NONE
+            };
             if needs_rec {
-                op.rec = n_rec;
-                n_rec += 1;
+                if shared != NONE {
+                    op.rec = shared;
+                } else {
+                    op.rec = n_rec;
+                    n_rec += 1;
+                }
                 if op.joint != NONE {
                     joint_rec[op.joint as usize] = op.rec;
                 }
@@ -516,25 +537,44 @@ impl Program {
             if op.col != NONE || op.col_gain != NONE {
                 col_ops.push(op);
             }
-            let constant = op.joint == NONE;
-            if constant && in_prefix {
+            if folded {
                 // Before the first joint every frame is the same for all configurations: fold the element into the
                 // start frame, and its record (if any) into the constant records.
                 if op.value != 0.0 {
                     apply_const(&mut init, &op);
                 }
                 if needs_rec {
-                    let w = init.r[(op.kind % 3) as usize];
+                    let w = init.r[axis as usize];
                     const_rec.push((op.rec, [w[0], w[1], w[2], init.t[0], init.t[1], init.t[2]]));
                 }
                 continue;
             }
-            if constant && op.value == 0.0 {
-                if !needs_rec {
-                    continue; // identity element
+            let keep = needs_rec && shared == NONE;
+            if rot && !(constant && op.value == 0.0) {
+                // A rotation about `axis` turns the other two axes.
+                for (b, slot) in axis_rec.iter_mut().enumerate() {
+                    if b != axis as usize {
+                        *slot = NONE;
+                    }
                 }
-                op.exec = 6 + op.kind % 3; // the identity, recorded
             }
+            if keep {
+                axis_rec[axis as usize] = op.rec;
+            }
+            let form = if constant && op.value == 0.0 {
+                if !keep {
+                    continue; // the identity, nothing to record
+                }
+                4 // the identity, recorded
+            } else {
+                match (constant, rot) {
+                    (true, true) => 0,
+                    (true, false) => 1,
+                    (false, true) => 2,
+                    (false, false) => 3,
+                }
+            };
+            op.exec = 3 * form + axis + if keep { EXEC_REC } else { 0 };
             if !constant {
                 in_prefix = false;
             }
@@ -634,18 +674,26 @@ impl Program {
     ) -> FrameT<T> {
         let mut f = FrameT::<T>::splat(&self.init);
         for op in &self.ops {
-            // One statically indexed body per kind (the frame's columns are never indexed at run time, which would
-            // force the frame out of registers into memory).
-            match op.exec {
-                6 => Self::record::<T, REC, 0>(op, &f, rec),
-                7 => Self::record::<T, REC, 1>(op, &f, rec),
-                8 => Self::record::<T, REC, 2>(op, &f, rec),
-                0 => self.step::<T, REC, PRE, 0, true>(op, &mut f, q, jv, rec),
-                1 => self.step::<T, REC, PRE, 1, true>(op, &mut f, q, jv, rec),
-                2 => self.step::<T, REC, PRE, 2, true>(op, &mut f, q, jv, rec),
-                3 => self.step::<T, REC, PRE, 0, false>(op, &mut f, q, jv, rec),
-                4 => self.step::<T, REC, PRE, 1, false>(op, &mut f, q, jv, rec),
-                _ => self.step::<T, REC, PRE, 2, false>(op, &mut f, q, jv, rec),
+            // One body per element form, axis and recording, each statically indexed (the frame's columns are
+            // never indexed at run time, which would force the frame out of registers into memory).
+            macro_rules! dispatch {
+                ($($code:literal => $a:literal, $form:literal, $keep:literal;)*) => {
+                    match op.exec {
+                        $($code => self.step::<T, REC, PRE, $a, $form, $keep>(op, &mut f, q, jv, rec),)*
+                        _ => {}
+                    }
+                };
+            }
+            dispatch! {
+                0 => 0, 0, false; 1 => 1, 0, false; 2 => 2, 0, false;
+                3 => 0, 1, false; 4 => 1, 1, false; 5 => 2, 1, false;
+                6 => 0, 2, false; 7 => 1, 2, false; 8 => 2, 2, false;
+                9 => 0, 3, false; 10 => 1, 3, false; 11 => 2, 3, false;
+                15 => 0, 0, true; 16 => 1, 0, true; 17 => 2, 0, true;
+                18 => 0, 1, true; 19 => 1, 1, true; 20 => 2, 1, true;
+                21 => 0, 2, true; 22 => 1, 2, true; 23 => 2, 2, true;
+                24 => 0, 3, true; 25 => 1, 3, true; 26 => 2, 3, true;
+                27 => 0, 4, true; 28 => 1, 4, true; 29 => 2, 4, true;
             }
         }
         if REC {
@@ -658,9 +706,17 @@ impl Program {
         }
     }
 
-    /// One elementary transform about or along local axis `A`, and its record (axis `A` and origin after it).
+    /// One elementary transform of form `FORM` (see [`Op::exec`]) about or along local axis `A`, and with `KEEP` its
+    /// record (axis `A` and the origin after it).
     #[inline(always)]
-    fn step<T: Lane, const REC: bool, const PRE: bool, const A: usize, const ROT: bool>(
+    fn step<
+        T: Lane,
+        const REC: bool,
+        const PRE: bool,
+        const A: usize,
+        const FORM: u8,
+        const KEEP: bool,
+    >(
         &self,
         op: &Op,
         f: &mut FrameT<T>,
@@ -668,39 +724,29 @@ impl Program {
         jv: &[[T; 2]],
         rec: &mut [[T; 6]],
     ) {
-        if op.joint == NONE {
-            if ROT {
-                f.rotate_about::<A>(T::splat(op.c), T::splat(op.s));
-            } else {
-                f.translate_along::<A>(T::splat(op.value));
+        match FORM {
+            0 => f.rotate_about::<A>(T::splat(op.c), T::splat(op.s)),
+            1 => f.translate_along::<A>(T::splat(op.value)),
+            2 | 3 if PRE => {
+                let [a, b] = jv[op.joint as usize];
+                if FORM == 2 {
+                    f.rotate_about::<A>(a, b);
+                } else {
+                    f.translate_along::<A>(a);
+                }
             }
-        } else if PRE {
-            let [a, b] = jv[op.joint as usize];
-            if ROT {
-                f.rotate_about::<A>(a, b);
-            } else {
-                f.translate_along::<A>(a);
+            2 | 3 => {
+                let v = T::splat(op.gain) * q[op.joint as usize] + T::splat(op.value);
+                if FORM == 2 {
+                    let (s, c) = v.sin_cos();
+                    f.rotate_about::<A>(c, s);
+                } else {
+                    f.translate_along::<A>(v);
+                }
             }
-        } else {
-            let v = T::splat(op.gain) * q[op.joint as usize] + T::splat(op.value);
-            if ROT {
-                let (s, c) = v.sin_cos();
-                f.rotate_about::<A>(c, s);
-            } else {
-                f.translate_along::<A>(v);
-            }
+            _ => {} // the identity
         }
-        Self::record::<T, REC, A>(op, f, rec);
-    }
-
-    /// The record of an element about or along local axis `A`: that axis and the origin, after the element.
-    #[inline(always)]
-    fn record<T: Lane, const REC: bool, const A: usize>(
-        op: &Op,
-        f: &FrameT<T>,
-        rec: &mut [[T; 6]],
-    ) {
-        if REC && op.rec != NONE {
+        if REC && KEEP {
             let w = f.r[A];
             rec[op.rec as usize] = [w[0], w[1], w[2], f.t[0], f.t[1], f.t[2]];
         }
