@@ -17,7 +17,7 @@ that numpy's idle BLAS threads, which busy-wait after start-up and after BLAS ca
 Pinocchio is timed as a Python user writes it: a per-configuration loop, results stored into a preallocated array,
 one thread.
 
-Run: ``python benches/bench_fk.py [--n N] [--repeats R] [--quick]``; ``RAYON_NUM_THREADS=k python
+Run: ``python benches/bench_fk.py [--n N] [--repeats R] [--rounds K] [--quick]``; ``RAYON_NUM_THREADS=k python
 benches/bench_fk.py`` times kinecal with k threads (and 1).
 """
 
@@ -367,12 +367,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--repeats", type=int, default=None, help="timed calls per task, best kept (default 20; pinocchio 5)"
     )
+    ap.add_argument(
+        "--rounds", type=int, default=None, help="alternating timing rounds, best kept (default 3; --quick 1)"
+    )
     ap.add_argument("--kinecal-only", action="store_true", help=argparse.SUPPRESS)  # kinecal timing subprocesses
     args = ap.parse_args(argv)
     n = args.n if args.n is not None else (1000 if args.quick else 10_000)
     # Best of 20: one call of a parallel batch is ~1 ms, and a shared or virtual machine's scheduling noise (waking
     # idle worker threads) makes single calls vary by ±50%; the best of many is the repeatable figure.
     repeats = args.repeats if args.repeats is not None else (2 if args.quick else 20)
+    rounds = args.rounds if args.rounds is not None else (1 if args.quick else 3)
     pin_n, pin_repeats = (min(n, 200), 2) if args.quick else (min(n, 2000), max(3, repeats // 4))
 
     robot = kinecal.Robot.load(ROBOT)
@@ -414,13 +418,26 @@ def main(argv: list[str] | None = None) -> int:
         "fk+jacobian": lambda: npk.identification_jacobian(q, columns),
     }
     sub_argv = ["--n", str(n), "--repeats", str(repeats)] + (["--quick"] if args.quick else [])
-    results: dict[str, dict[str, float]] = {"kinecal": subprocess_timings(sub_argv, None), "pinocchio": {}}
-    results["kinecal1"] = results["kinecal"] if threads == 1 else subprocess_timings(sub_argv, "1")
-    results["numpy"] = {task: best_time(fn, repeats) / n * 1e9 for task, fn in nv.items()}
-    if have_pin:
-        qp = q[:pin_n]
-        for task, fn in pinocchio_tasks(robot).items():
-            results["pinocchio"][task] = best_time(partial(fn, qp), pin_repeats) / pin_n * 1e9
+    results: dict[str, dict[str, float]] = {"kinecal": {}, "kinecal1": {}, "numpy": {}, "pinocchio": {}}
+
+    def keep_best(implementation: str, timings: dict[str, float]) -> None:
+        best = results[implementation]
+        for task, t in timings.items():
+            best[task] = min(best.get(task, float("inf")), t)
+
+    # Alternating rounds, best per implementation and task: the machine's speed drifts from minute to minute, and
+    # interleaving gives every implementation the same chances.
+    for _ in range(rounds):
+        keep_best("kinecal", subprocess_timings(sub_argv, None))
+        if threads != 1:
+            keep_best("kinecal1", subprocess_timings(sub_argv, "1"))
+        keep_best("numpy", {task: best_time(fn, repeats) / n * 1e9 for task, fn in nv.items()})
+        if have_pin:
+            qp = q[:pin_n]
+            tasks = pinocchio_tasks(robot).items()
+            keep_best("pinocchio", {task: best_time(partial(fn, qp), pin_repeats) / pin_n * 1e9 for task, fn in tasks})
+    if threads == 1:
+        results["kinecal1"] = results["kinecal"]
 
     labels = {
         "fk": "FK, pose (4x4)",
@@ -429,6 +446,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     print()
     print(
+        f"{rounds} alternating rounds (kinecal, kinecal 1 thread, numpy, pinocchio), best kept; per round "
         f"kinecal/numpy: n = {n}, best of {repeats}; pinocchio: Python loop over {pin_n} configurations, "
         f"best of {pin_repeats}. kinecal times include input conversion (public API); kinecal is timed in fresh "
         f"subprocesses with {threads} thread{'s' if threads != 1 else ''} ({threads_from}) and with 1 "
