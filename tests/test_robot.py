@@ -252,8 +252,8 @@ def test_simd_and_scalar_paths_agree() -> None:
 
 
 # ------------------------------------------------------------------ parallel batches
-# Batches of >= 4096 configurations (16384 for fk and positions) run in parallel chunks (crates/kinecal-py/src/robot.rs,
-# `chunk_len`); chunks start at multiples of 32 configurations, so slices of 2048 (serial: below the threshold)
+# Batches of >= 2048 configurations (16384 for fk and positions) run in parallel chunks (crates/kinecal-py/src/robot.rs,
+# `chunk_len`); chunks start at multiples of 32 configurations, so slices of 1024 (serial: below the threshold)
 # concatenated must give the very same bits. n is not a multiple of the SIMD width: the scalar remainder is covered.
 PARALLEL_CHECK = """
 import sys
@@ -265,7 +265,7 @@ for name in ("kuka_kr6_r700_sixx", "kuka_iiwa14"):
     lim = np.nan_to_num(np.asarray(robot.joint_limits), nan=3.0)
     q = np.random.default_rng(11).uniform(np.maximum(lim[:, 0], -3), np.minimum(lim[:, 1], 3), (16421, robot.n_joints))
     def serial(f):
-        return np.concatenate([f(q[i : i + 2048]) for i in range(0, len(q), 2048)])
+        return np.concatenate([f(q[i : i + 1024]) for i in range(0, len(q), 1024)])
     calls = {
         "fk": robot.fk,
         "positions": lambda x: robot.positions(x, tool=False),

@@ -2,7 +2,7 @@
 
 All arrays are float64, SI units (metres, radians); joints are (n, J) C-contiguous arrays.
 
-The batch kinematics of ``Robot`` run batches of 4096 or more configurations (``identification_jacobian``,
+The batch kinematics of ``Robot`` run batches of 2048 or more configurations (``identification_jacobian``,
 ``joint_jacobian``; 16384 for ``fk`` and ``positions``) in parallel chunks on rayon's global thread pool, whose size
 is the ``RAYON_NUM_THREADS`` environment variable (read once, at the first parallel call) or else the number of CPUs
 available to the process; results are bit-identical to a serial run. Smaller batches run on the calling thread.

@@ -349,7 +349,7 @@ class Robot:
         (columns in chain order). Returns (3n, m) for ``kind="position"`` and (6n, m) for ``kind="pose"``: rows
         ``[dp; dω]`` per configuration, world frame; units m per parameter unit and rad per parameter unit.
 
-        Batches of 4096 or more configurations are computed in parallel on rayon's global thread pool (size:
+        Batches of 2048 or more configurations are computed in parallel on rayon's global thread pool (size:
         ``RAYON_NUM_THREADS``, read once per process; default: the CPUs available to it); the result is
         bit-identical to a serial computation.
         """
@@ -361,7 +361,7 @@ class Robot:
 
     def joint_jacobian(self, joints: npt.ArrayLike, *, base: bool = True, tool: bool = True) -> FloatArray:
         """Geometric joint Jacobian (n, 6, J): rows ``[dp; dω]`` of the TCP in the world frame per unit joint
-        variable (joint gains included). One joint vector gives (6, J). Batches of 4096 or more configurations run in
+        variable (joint gains included). One joint vector gives (6, J). Batches of 2048 or more configurations run in
         parallel on ``RAYON_NUM_THREADS`` threads (see :meth:`identification_jacobian`)."""
         q, single = _joints(joints, self.n_joints)
         out = self._r.joint_jacobian(q, base, tool)

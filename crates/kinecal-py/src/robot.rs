@@ -73,8 +73,9 @@ fn span(base: bool, tool: bool) -> Span {
     Span { base, tool }
 }
 
-/// Fewest configurations per parallel chunk for the Jacobian kernels (≈ 0.2–0.4 ms of work per chunk).
-const MIN_CHUNK: usize = 2048;
+/// Fewest configurations per parallel chunk for the Jacobian kernels (≈ 0.1 ms of work per chunk: small enough that
+/// a 10 000-configuration batch makes 4 chunks per thread, which work stealing balances when one vCPU is slowed).
+const MIN_CHUNK: usize = 1024;
 /// Fewest configurations per parallel chunk for FK and positions (≈ 30–40 ns each: ≈ 0.3 ms per chunk). A chunk
 /// must outweigh rayon's fork/join, which costs 10–90 µs when the workers have gone to sleep on a virtual machine.
 const MIN_CHUNK_FK: usize = 8192;
@@ -653,7 +654,7 @@ impl PyRobot {
 
     /// Identification Jacobian w.r.t. the parameters at `columns`: returns (jac (r·n, m), poses (n, 4, 4) or None)
     /// with r = 3 (kind "position") or 6 ("pose", rows [dp; dω] in the world frame). The poses are computed only
-    /// when `poses` is true. Batches of ≥ 4096 configurations run in parallel on rayon's global thread pool
+    /// when `poses` is true. Batches of ≥ 2048 configurations run in parallel on rayon's global thread pool
     /// (`RAYON_NUM_THREADS`), with results bit-identical to a serial run.
     #[pyo3(signature = (joints, columns, kind = "position", base = true, tool = true, poses = true))]
     #[allow(clippy::too_many_arguments)]
@@ -697,7 +698,7 @@ impl PyRobot {
         ))
     }
 
-    /// Geometric joint Jacobian: joints (n, J) → (n, 6, J), rows [dp; dω] in the world frame. Batches of ≥ 4096
+    /// Geometric joint Jacobian: joints (n, J) → (n, 6, J), rows [dp; dω] in the world frame. Batches of ≥ 2048
     /// configurations run in parallel on rayon's global pool (`RAYON_NUM_THREADS`), bit-identical to a serial run.
     #[pyo3(signature = (joints, base = true, tool = true))]
     fn joint_jacobian<'py>(
