@@ -336,7 +336,9 @@ struct ColPlan {
 }
 
 /// A robot compiled for fast repeated evaluation: constants folded, sines and cosines of constant angles
-/// precomputed, zero elements dropped, the constant prefix (usually the base frame) fused into the start frame.
+/// precomputed, zero elements dropped, the elements before the first joint (usually the base frame) fused into the
+/// start frame — the identified ones among them leave constant records for their Jacobian columns — and each
+/// element's form, axis and recording decided once, so the evaluation loop tests nothing but one jump.
 ///
 /// Build one per (robot, span, parameter selection) and reuse it for a whole batch.
 #[derive(Clone, Debug)]
