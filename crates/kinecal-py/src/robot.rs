@@ -178,40 +178,21 @@ where
         }
         // Every split below is in bounds: q has n × nj values, and each output a capacity of at least n × width
         // (`Output::reserve`).
+        let mut all = Part {
+            q,
+            out: &mut out.data.spare_capacity_mut()[..ow * n],
+            extra: extra
+                .as_deref_mut()
+                .map(|e| &mut e.data.spare_capacity_mut()[..ew * n]),
+        };
         let mut parts = Vec::new();
-        let mut o_rest = &mut out.data.spare_capacity_mut()[..ow * n];
-        let mut e_rest = extra
-            .as_deref_mut()
-            .map(|e| &mut e.data.spare_capacity_mut()[..ew * n]);
-        let mut q_rest = q;
-        for start in (0..n).step_by(chunk.unwrap_or(n).max(1)) {
-            let k = chunk.unwrap_or(n).min(n - start);
-            let (qh, qt) = q_rest.split_at(k * nj);
-            let (oh, ot) = std::mem::take(&mut o_rest).split_at_mut(k * ow);
-            let eh = e_rest.take().map(|e| {
-                let (eh, et) = e.split_at_mut(k * ew);
-                e_rest = Some(et);
-                eh
-            });
-            parts.push(Part {
-                q: qh,
-                out: oh,
-                extra: eh,
-            });
-            (q_rest, o_rest) = (qt, ot);
+        while !all.q.is_empty() {
+            parts.push(all.split_off(chunk.unwrap_or(n), nj, ow, ew));
         }
-        let run = |p: Part<'_>| {
-            let (mut o_rest, mut e_rest) = (p.out, p.extra);
-            for qp in p.q.chunks(piece * nj) {
-                let k = qp.len() / nj;
-                let (oh, ot) = std::mem::take(&mut o_rest).split_at_mut(k * ow);
-                let eh = e_rest.take().map(|e| {
-                    let (eh, et) = e.split_at_mut(k * ew);
-                    e_rest = Some(et);
-                    zeroed(eh)
-                });
-                kernel(qp, zeroed(oh), eh)?;
-                o_rest = ot;
+        let run = |mut p: Part<'_>| {
+            while !p.q.is_empty() {
+                let h = p.split_off(piece, nj, ow, ew);
+                kernel(h.q, zeroed(h.out), h.extra.map(zeroed))?;
             }
             Ok::<(), KinematicsError>(())
         };
@@ -243,6 +224,24 @@ struct Part<'a> {
     q: &'a [f64],
     out: &'a mut [MaybeUninit<f64>],
     extra: Option<&'a mut [MaybeUninit<f64>]>,
+}
+
+impl<'a> Part<'a> {
+    /// Split off the first `k` configurations (or all that are left) with their `ow` and `ew` output values each.
+    fn split_off(&mut self, k: usize, nj: usize, ow: usize, ew: usize) -> Part<'a> {
+        let k = k.min(self.q.len() / nj);
+        let (q, q_rest) = self.q.split_at(k * nj);
+        let (out, o_rest) = std::mem::take(&mut self.out).split_at_mut(k * ow);
+        let (extra, e_rest) = match self.extra.take() {
+            Some(e) => {
+                let (h, t) = e.split_at_mut(k * ew);
+                (Some(h), Some(t))
+            }
+            None => (None, None),
+        };
+        (self.q, self.out, self.extra) = (q_rest, o_rest, e_rest);
+        Part { q, out, extra }
+    }
 }
 
 /// Zero-fill `s` and view it as initialised values.
