@@ -287,18 +287,22 @@ pub(crate) fn factor(mut a: Mat<f64>) -> Result<Factor> {
 /// reference for the two paths' agreement; the engine gets the Gram matrix from the model).
 #[cfg(test)]
 fn factor_gram(a: Mat<f64>) -> Result<Factor> {
-    let m = a.nrows();
-    let n = a.ncols() - 1;
-    let mut G = Mat::<f64>::zeros(n + 1, n + 1);
+    factor_from_gram(gram(a.as_ref()).as_ref(), a.nrows(), true)
+}
+
+/// `aᵀa` (tests).
+#[cfg(test)]
+fn gram(a: faer::MatRef<'_, f64>) -> Mat<f64> {
+    let mut g = Mat::<f64>::zeros(a.ncols(), a.ncols());
     faer::linalg::matmul::matmul(
-        G.as_mut(),
+        g.as_mut(),
         Accum::Replace,
-        a.as_ref().transpose(),
-        a.as_ref(),
+        a.transpose(),
+        a,
         1.0,
-        par_for(m, n + 1),
+        par_for(a.nrows(), a.ncols()),
     );
-    factor_from_gram(G.as_ref(), m, true)
+    g
 }
 
 /// The Gram path: `G = [J_w | r_w]ᵀ[J_w | r_w]` (`(n+1) × (n+1)`, from [`crate::Model::normal_equations`]) of an
@@ -816,15 +820,7 @@ mod tests {
                     a[(i, 4)] = a[(i, 1)] - 0.5 * a[(i, 2)];
                 }
             }
-            let mut g = Mat::<f64>::zeros(n + 1, n + 1);
-            faer::linalg::matmul::matmul(
-                g.as_mut(),
-                Accum::Replace,
-                a.transpose(),
-                a.as_ref(),
-                1.0,
-                Par::Seq,
-            );
+            let g = gram(a.as_ref());
             let full = factor_from_gram(g.as_ref(), m, true).unwrap();
             let mut vals = factor_from_gram(g.as_ref(), m, false).unwrap();
             vals.ensure_values().unwrap();
@@ -853,15 +849,7 @@ mod tests {
     fn cholesky_covariance_matches_spectral() {
         let mut seed = 9;
         let a = Mat::from_fn(200, 11, |_, _| lcg(&mut seed));
-        let mut g = Mat::<f64>::zeros(11, 11);
-        faer::linalg::matmul::matmul(
-            g.as_mut(),
-            Accum::Replace,
-            a.transpose(),
-            a.as_ref(),
-            1.0,
-            Par::Seq,
-        );
+        let g = gram(a.as_ref());
         let mut full = factor_from_gram(g.as_ref(), 200, true).unwrap();
         let mut chol = factor_from_gram(g.as_ref(), 200, false).unwrap();
         let (c1, c2) = (full.covariance(10).unwrap(), chol.covariance(10).unwrap());

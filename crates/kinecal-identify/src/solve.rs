@@ -484,6 +484,18 @@ fn row_weights<M: Model + ?Sized>(model: &M, block_w: &[f64]) -> Vec<f64> {
     w
 }
 
+/// A non-finite residual is an error naming its row.
+fn finite_residuals(r: &[f64]) -> Result<()> {
+    match r.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(IdentifyError::NonFinite {
+            what: "residuals".into(),
+            location: format!("row {}", i + 1),
+            value: r[i],
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Residuals (raw) and `[J_w | r_w]` at `x` for the columns `free`, rows weighted by `√w_b / σ`.
 pub(crate) fn evaluate<M: Model + ?Sized>(
     model: &M,
@@ -496,13 +508,7 @@ pub(crate) fn evaluate<M: Model + ?Sized>(
     let mut a = Mat::<f64>::zeros(m, n + 1);
     let mut r = vec![0.0; m];
     model.jacobian(x, free, &mut r, a.as_mut().subcols_mut(0, n))?;
-    if let Some(i) = r.iter().position(|v| !v.is_finite()) {
-        return Err(IdentifyError::NonFinite {
-            what: "residuals".into(),
-            location: format!("row {}", i + 1),
-            value: r[i],
-        });
-    }
+    finite_residuals(&r)?;
     let w = row_weights(model, block_w);
     for k in 0..n {
         for (v, wi) in a.col_mut(k).iter_mut().zip(&w) {
@@ -530,13 +536,7 @@ pub(crate) fn evaluate_gram<M: Model + ?Sized>(
     let unit = model.sigmas().is_none() && block_w.iter().all(|&w| w == 1.0);
     let w = (!unit).then(|| row_weights(model, block_w));
     model.normal_equations(x, free, w.as_deref(), &mut r, g.as_mut())?;
-    if let Some(i) = r.iter().position(|v| !v.is_finite()) {
-        return Err(IdentifyError::NonFinite {
-            what: "residuals".into(),
-            location: format!("row {}", i + 1),
-            value: r[i],
-        });
-    }
+    finite_residuals(&r)?;
     Ok((r, g))
 }
 
