@@ -201,7 +201,11 @@ def test_pool_csv_round_trip(tmp_path, kr6: kinecal.Robot) -> None:
         ("q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x\n1,2,3,4,5,6,7\n", "not a joint column"),
         ("q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg\n1,2,3,4,5\n", ":2: expected 6 values"),
         ("q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg\n1,2,x,4,5,6\n", "column 3"),
-        ("q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg\n", "no candidate"),
+        ("q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg\n", "no data rows"),
+        (
+            "group,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg\n a ,1,2,3,4,5,6\n,1,2,3,4,5,6\n",
+            ":3: column 1 `group` is empty",
+        ),
         ("q1_mm,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg\n1,2,3,4,5,6\n", "unit must be one of"),
     ],
 )

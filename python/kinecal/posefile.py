@@ -3,14 +3,14 @@ a rotation matrix — the format ``kinecal fk`` writes, so its output feeds ``ki
 
 Columns: an optional ``sample``; the position ``x_mm, y_mm, z_mm`` (or ``x_m, y_m, z_m``); the orientation, either
 ``qw, qx, qy, qz`` (a unit quaternion, scalar first) or ``r11 … r33`` (the rotation matrix, row by row). Any other
-column, a mix of units, both orientations or neither is refused. Lines starting with ``#`` are comments. Rounded
+column, a mix of units, both orientations or neither is refused. The cells are read by kinecal's strict CSV reader
+(docs/ingestion.md: ``#`` comment lines before the header, one number grammar, every cell checked). Rounded
 values (a quaternion whose norm is 1 ± 1e-3, a matrix 1e-3 from orthonormal) are projected onto the nearest rotation;
 anything further off is refused with the file, line and reason. Documented in docs/formats.md.
 """
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 from dataclasses import dataclass
@@ -19,7 +19,9 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
+from ._convert import to_path
 from .exceptions import DataError
+from .io._table import Role, open_columns
 
 __all__ = [
     "PoseTable",
@@ -108,40 +110,13 @@ def _nearest_rotation(r: F) -> F:
     return np.asarray(u @ np.diag([1.0, 1.0, d]) @ vt)
 
 
-def _number(cell: str, where: str) -> float:
-    c = cell.strip()
-    if not c:
-        raise DataError(f"{where} is empty")
-    try:
-        v = float(c)
-    except ValueError:
-        raise DataError(f"{where}: {c!r} is not a number") from None
-    if not math.isfinite(v):
-        raise DataError(f"{where}: {c!r} is not finite")
-    return v
-
-
 def read_poses_csv(path: str | os.PathLike[str]) -> PoseTable:
     """Read a pose CSV (module docstring). Raises :class:`DataError` naming the file, line and column for a missing or
     unknown column, missing units, mixed units, empty, non-numeric or non-finite cells, or an orientation that is not
     a rotation."""
-    p = os.fspath(path)
-    try:
-        with open(p, newline="", encoding="utf-8") as f:
-            raw = f.read().splitlines()
-    except OSError as e:
-        raise DataError(f"{p}: cannot read the file: {e.strerror or e}") from None
-    except UnicodeDecodeError as e:
-        raise DataError(f"{p}: not a UTF-8 text file ({e.reason})") from None
-    numbered = [(i + 1, s) for i, s in enumerate(raw) if s.strip() and not s.lstrip().startswith("#")]
-    if not numbered:
-        raise DataError(f"{p}: the file has no header line")
-    parsed = list(csv.reader([s for _, s in numbered]))
-    header = [h.strip() for h in parsed[0]]
+    cols = open_columns(to_path(path, "path"))
+    p, header = cols.where, cols.names
     col = {h: c for c, h in enumerate(header)}
-    if len(col) != len(header):
-        dup = next(h for h in header if header.count(h) > 1)
-        raise DataError(f"{p}: column `{dup}` appears twice")
     units = {h.split("_", 1)[1] for h in header if h[:2] in ("x_", "y_", "z_")}
     if not units:
         raise DataError(f"{p}: header lacks the position columns x_mm, y_mm, z_mm (or x_m, y_m, z_m)")
@@ -166,36 +141,40 @@ def read_poses_csv(path: str | os.PathLike[str]) -> PoseTable:
                 f"{p}: column {c + 1} `{h}` is not a pose column (sample, {', '.join(xyz)}, "
                 f"{'qw, qx, qy, qz' if has_q else 'r11 … r33'}); remove it or rename it"
             )
-    rows = parsed[1:]
-    n = len(rows)
-    poses = np.tile(np.eye(4), (n, 1, 1))
-    samples: list[str] | None = [] if "sample" in col else None
-    lines: list[int] = []
+    roles: list[Role] = ["number"] * len(header)
+    if "sample" in col:
+        roles[col["sample"]] = "unique_text"
     scale = _LENGTH[unit]
-    for r, cells in enumerate(rows):
-        line = numbered[r + 1][0]
-        if len(cells) != len(header):
-            raise DataError(f"{p}:{line}: expected {len(header)} values (as the header), got {len(cells)}")
-        v = [_number(cells[col[h]], f"{p}:{line}: column {col[h] + 1} `{h}`") for h in expected]
-        poses[r, :3, 3] = np.array(v[:3]) * scale
-        if has_q:
-            q = np.array(v[3:])
-            norm = float(np.linalg.norm(q))
-            if abs(norm - 1) > _ROUNDING:
-                raise DataError(f"{p}:{line}: the quaternion (qw, qx, qy, qz) must have norm 1, got {norm:.6g}")
-            poses[r, :3, :3] = quaternions_to_matrices(q / norm)[0]
-        else:
-            m = np.array(v[3:]).reshape(3, 3)
-            dev = float(np.abs(m.T @ m - np.eye(3)).max())
-            if dev > _ROUNDING or np.linalg.det(m) <= 0:
-                raise DataError(
-                    f"{p}:{line}: r11 … r33 is not a rotation matrix (|RᵀR − I| = {dev:.2e}, "
-                    f"det = {np.linalg.det(m):.3f})"
-                )
-            poses[r, :3, :3] = m if dev < 1e-12 else _nearest_rotation(m)
-        if samples is not None:
-            samples.append(cells[col["sample"]].strip())
-        lines.append(line)
+    table = cols.read(roles, [[(col[h], scale) for h in xyz], [(col[h], 1.0) for h in rot_cols]])
+    xyz_m, rot = table.blocks
+    n = len(table)
+    lines = table.lines.tolist()
+    poses = np.tile(np.eye(4), (n, 1, 1))
+    poses[:, :3, 3] = xyz_m
+    if has_q:
+        norm = np.linalg.norm(rot, axis=1)
+        bad = np.flatnonzero(np.abs(norm - 1) > _ROUNDING)
+        if bad.size:
+            raise DataError(
+                f"{cols.row_place(int(bad[0]))}: the quaternion (qw, qx, qy, qz) must have norm 1, got "
+                f"{norm[bad[0]]:.6g}"
+            )
+        poses[:, :3, :3] = quaternions_to_matrices(rot / norm[:, None])
+    else:
+        m = rot.reshape(n, 3, 3)
+        dev = np.abs(np.einsum("nki,nkj->nij", m, m) - np.eye(3)).max(axis=(1, 2)) if n else np.zeros(0)
+        det = np.linalg.det(m) if n else np.zeros(0)
+        bad = np.flatnonzero((dev > _ROUNDING) | (det <= 0))
+        if bad.size:
+            k = int(bad[0])
+            raise DataError(
+                f"{cols.row_place(k)}: r11 … r33 is not a rotation matrix (|RᵀR − I| = {dev[k]:.2e}, "
+                f"det = {det[k]:.3f})"
+            )
+        poses[:, :3, :3] = m
+        for r in np.flatnonzero(dev >= 1e-12).tolist():
+            poses[r, :3, :3] = _nearest_rotation(m[r])
+    samples = table.texts[col["sample"]] if "sample" in col else None
     return PoseTable(poses, samples, lines, orient, unit)
 
 

@@ -7,13 +7,13 @@ quaternion) and ``sample`` (text, carried through). Lines starting with ``#`` ar
 number of motor columns, a column without a unit, an unknown column, an empty or non-numeric cell — is a
 :class:`~kinecal.DataError` naming the file, line and column; nothing is guessed or dropped.
 
-This reader is self-contained (it shares only the CSV writer with ``kinecal.io``): Delta files have three motor
-columns and no measurement kinds other than position and pose.
+The cells are read by kinecal's strict CSV reader (``kinecal.io``, docs/ingestion.md: the file layout, number
+grammar and refusals of every kinecal CSV); this module adds the Delta columns: three motor columns and no
+measurement kinds other than position and pose.
 """
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 import re
@@ -26,6 +26,7 @@ import numpy.typing as npt
 from .. import _core
 from .._convert import as_float_array, to_int, to_path
 from ..exceptions import DataError, KinecalError
+from ..io._table import Role, open_columns
 from ..io.csvfile import write_csv
 
 __all__ = [
@@ -188,35 +189,6 @@ class DeltaMeasurements:
         return f"DeltaMeasurements(n={len(self)}, orientations={self.has_orientations}, source={self.source!r})"
 
 
-def _read_rows(path: str) -> tuple[list[str], list[tuple[int, list[str]]]]:
-    try:
-        with open(path, newline="", encoding="utf-8") as f:
-            raw = f.read().splitlines()
-    except OSError as e:
-        raise DataError(f"{path}: cannot read the file: {e.strerror or e}") from None
-    except UnicodeDecodeError as e:
-        raise DataError(f"{path}: not a UTF-8 text file ({e.reason})") from None
-    numbered = [(i + 1, line) for i, line in enumerate(raw) if line.strip() and not line.lstrip().startswith("#")]
-    if not numbered:
-        raise DataError(f"{path}: the file has no header line")
-    parsed = list(csv.reader([line for _, line in numbered]))
-    header = [h.strip() for h in parsed[0]]
-    return header, [(numbered[k][0], parsed[k]) for k in range(1, len(parsed))]
-
-
-def _number(cell: str, where: str) -> float:
-    c = cell.strip()
-    if not c:
-        raise DataError(f"{where} is empty")
-    try:
-        v = float(c)
-    except ValueError:
-        raise DataError(f"{where}: {c!r} is not a number") from None
-    if not math.isfinite(v):
-        raise DataError(f"{where}: {c!r} is not finite")
-    return v
-
-
 _ROTATION = tuple(f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))
 _GROUPS = {
     "motors": "motor angles q1_deg, q2_deg, q3_deg",
@@ -254,7 +226,8 @@ def read_table(path: str | os.PathLike[str], required: Sequence[str], allowed: S
     ``"positions"``, ``"quaternions"``, ``"rotations"``) and an optional ``sample`` column; anything else is refused
     (module docs)."""
     p = to_path(path, "path")
-    header, rows = _read_rows(p)
+    cols = open_columns(p)
+    header = cols.names
     ok = set(required) | set(allowed)
     wanted = " and ".join(_GROUPS[g] for g in required)
     motors: dict[int, tuple[int, float]] = {}
@@ -272,7 +245,7 @@ def read_table(path: str | os.PathLike[str], required: Sequence[str], allowed: S
         )
 
     for c, h in enumerate(header):
-        where = f"{p}: column {c + 1} `{h}`"
+        where = f"{cols.where}: column {c + 1} `{h}`"
         if h in seen:
             raise DataError(f"{where} appears twice")
         seen.add(h)
@@ -338,36 +311,24 @@ def read_table(path: str | os.PathLike[str], required: Sequence[str], allowed: S
             raise DataError(f"{p}: {what} needs all of {', '.join(names)} (missing {', '.join(lack)})")
     if quat and rot:
         raise DataError(f"{p}: give the orientation as qw … qz or as r11 … r33, not both")
-    if not rows:
+    roles: list[Role] = ["number"] * len(header)
+    if sample is not None:
+        roles[sample] = "unique_text"
+    groups = [
+        [motors[j] for j in sorted(motors)],
+        [xyz[a] for a in sorted(xyz)],
+        [(quat[k], 1.0) for k in _QUAT if k in quat],
+        [(rot[k], 1.0) for k in _ROTATION if k in rot],
+    ]
+    table = cols.read(roles, [g for g in groups if g])
+    if len(table) == 0:
         raise DataError(f"{p}: no data rows")
-    n = len(rows)
-    mot = np.empty((n, 3)) if motors else None
-    pos = np.empty((n, 3)) if xyz else None
-    qs = np.empty((n, 4)) if quat else None
-    rs = np.empty((n, 3, 3)) if rot else None
-    samples: list[str] | None = [] if sample is not None else None
-    lines = []
-    for r, (line, cells) in enumerate(rows):
-        if len(cells) != len(header):
-            raise DataError(f"{p}:{line}: expected {len(header)} values (as the header), got {len(cells)}")
-
-        def num(c: int) -> float:
-            return _number(cells[c], f"{p}:{line}: column {c + 1} `{header[c]}`")  # noqa: B023
-
-        if mot is not None:
-            for j, (c, sc) in motors.items():
-                mot[r, j - 1] = num(c) * sc
-        if pos is not None:
-            for k, a in enumerate("xyz"):
-                c, sc = xyz[a]
-                pos[r, k] = num(c) * sc
-        if qs is not None:
-            qs[r] = [num(quat[name]) for name in _QUAT]
-        if rs is not None:
-            rs[r] = np.reshape([num(rot[name]) for name in _ROTATION], (3, 3))
-        if samples is not None and sample is not None:
-            samples.append(cells[sample].strip())
-        lines.append(line)
+    blocks = iter(table.blocks)
+    mot, pos, qs, rs = (next(blocks) if g else None for g in groups)
+    if rs is not None:
+        rs = rs.reshape(-1, 3, 3)
+    samples = table.texts[sample] if sample is not None else None
+    lines = table.lines.tolist()
     return Table(p, mot, pos, qs, rs, samples, lines)
 
 

@@ -12,7 +12,7 @@ import math
 import os
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -46,6 +46,8 @@ class JointTable:
     """The ``sample`` column, if the file had one."""
     lines: list[int]
     """The 1-based file line of each row."""
+    texts: dict[str, list[str]] = field(default_factory=dict)
+    """The optional text columns asked for with ``text_columns`` that the file has, by name (cells stripped)."""
 
     def __len__(self) -> int:
         return int(self.joints.shape[0])
@@ -111,35 +113,49 @@ def read_joints_csv(
     *,
     columns: Sequence[str] | None = None,
     allow_unterminated: bool = False,
+    text_columns: Sequence[str] = (),
 ) -> JointTable:
     """Read a joint CSV (or a pandas/polars DataFrame, a structured array, a 2-D array with ``columns``) for a robot
     whose moving joints have ``joint_types`` ("revolute"/"prismatic").
 
     Raises :class:`DataError` naming the file, line and column for a missing header, a joint column without a
     unit, a wrong unit for the joint type, missing or extra columns, empty, non-numeric or non-finite cells, a repeated
-    sample name, a last line without its line end (unless ``allow_unterminated``).
+    sample name, a last line without its line end (unless ``allow_unterminated``). ``text_columns`` names further
+    optional columns of non-empty text (e.g. a pool's ``group``); an empty cell in one is a :class:`DataError`.
     """
     cols = open_columns(path, columns=columns, allow_unterminated=allow_unterminated)
     jcols, used = joint_columns(cols, joint_types)
     roles: list[Role] = ["ignore"] * len(cols.names)
     sample_col = None
+    text_at: dict[str, int] = {}
     for c, name in enumerate(cols.names):
         if c in used:
             roles[c] = "number"
-        elif name == "sample":
+        elif name == "sample" and sample_col is None:
             sample_col = c
             roles[c] = "unique_text"
+        elif name in text_columns and name not in text_at:
+            text_at[name] = c
+            roles[c] = "text"
+        elif name == "sample" or name in text_at:
+            raise DataError(f"{cols.where}: column {c + 1} `{name}` appears twice")
         else:
+            extra = "".join(f", `{t}`" for t in text_columns)
             raise DataError(
-                f"{cols.where}: column {c + 1} `{name}` is not a joint column (q1_deg … q{len(joint_types)}_deg) or "
-                "`sample`; remove it or rename it"
+                f"{cols.where}: column {c + 1} `{name}` is not a joint column (q1_deg … q{len(joint_types)}_deg), "
+                f"`sample`{extra}; remove it or rename it"
             )
     table = cols.read(roles, [[jcols[j] for j in range(len(joint_types))]])
     if len(table) == 0:
         raise DataError(f"{cols.source}: no data rows")
     q = table.blocks[0]
     samples = table.texts[sample_col] if sample_col is not None else None
-    return JointTable(q, samples, table.lines.tolist())
+    texts = {name: table.texts[c] for name, c in text_at.items()}
+    for name, cells in texts.items():
+        empty = next((r for r, v in enumerate(cells) if not v), None)
+        if empty is not None:
+            raise DataError(f"{cols.row_place(empty)}: column {text_at[name] + 1} `{name}` is empty")
+    return JointTable(q, samples, table.lines.tolist(), texts)
 
 
 def write_csv(path: str | os.PathLike[str] | None, header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
