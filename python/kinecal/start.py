@@ -71,7 +71,7 @@ class Start:
 
 
 #: Rows sampled by the "auto" frame check before it predicts every row.
-SCREEN_ROWS = 512
+SCREEN_ROWS = 64
 
 
 def predicted(robot: Robot, joints: F, point_of_row: F | None, offsets: F | None) -> F:

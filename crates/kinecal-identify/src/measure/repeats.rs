@@ -52,6 +52,29 @@ fn mix(mut h: u64, v: u64) -> u64 {
     (h ^ (h >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB)
 }
 
+/// Whether every hash differs: an open-addressing table of twice the size, linear probing. A false "no" (two hashes
+/// equal but for their lowest bit) only sends the caller to the exact grouping.
+fn distinct(hashes: &[u64]) -> Result<bool> {
+    let cap = (2 * hashes.len()).next_power_of_two().max(16);
+    let mask = cap - 1;
+    let mut table = alloc::filled("repeat detection", 0u64, cap)?;
+    for &h in hashes {
+        let key = h | 1; // 0 marks an empty slot
+        let mut slot = (h >> 7) as usize & mask;
+        loop {
+            match table[slot] {
+                0 => {
+                    table[slot] = key;
+                    break;
+                }
+                k if k == key => return Ok(false),
+                _ => slot = (slot + 1) & mask,
+            }
+        }
+    }
+    Ok(true)
+}
+
 /// For each row of `keys` (`n × width`), the index of its group of equal rows, groups numbered by first appearance;
 /// and the number of groups. Rows are hashed and sorted by hash, and rows sharing a hash are compared in full.
 pub fn group_rows(keys: &[i64], width: usize) -> Result<(Vec<usize>, usize)> {
@@ -62,6 +85,10 @@ pub fn group_rows(keys: &[i64], width: usize) -> Result<(Vec<usize>, usize)> {
         n,
         (0..n).map(|i| row(i).iter().fold(0u64, |h, &v| mix(h, v as u64))),
     )?;
+    if distinct(&hashes)? {
+        // The common case (no configuration repeated): every row is its own group, found in O(n) without a sort.
+        return Ok((alloc::collect("repeat detection", n, 0..n)?, n));
+    }
     // Sort (hash, index) pairs — plain integer keys, no indirection — then order the rare runs of equal hashes by
     // their rows, so that equal rows are contiguous with ties by index (as one sort by (hash, row, index) would).
     let mut keyed = alloc::collect("repeat detection", n, (0..n).map(|i| (hashes[i], i)))?;
@@ -271,8 +298,19 @@ mod tests {
         for case in 0..200 {
             let width = 1 + case % 4;
             let n = case % 37;
-            let values = 1 + (case as u64 % 3); // few distinct values: many repeats
-            let keys: Vec<i64> = (0..n * width).map(|_| next(values)).collect();
+            // few distinct values (many repeats), or many (mostly distinct rows: the fast path, and the exact
+            // grouping when a single repeat is planted)
+            let values = if case % 2 == 0 {
+                1 + (case as u64 % 3)
+            } else {
+                1 << 40
+            };
+            let mut keys: Vec<i64> = (0..n * width).map(|_| next(values)).collect();
+            if case % 4 == 1 && n > 3 {
+                let (a, b) = (n / 3, n - 1);
+                let src: Vec<i64> = keys[a * width..(a + 1) * width].to_vec();
+                keys[b * width..(b + 1) * width].copy_from_slice(&src);
+            }
             assert_eq!(
                 group_rows(&keys, width).unwrap(),
                 brute(&keys, width),
