@@ -78,9 +78,9 @@ class FrameTransform:
 
 def _rotate_quaternions(r: F, q: F) -> F:
     """R·R_i for unit quaternions q (n, 4) (w, x, y, z)."""
-    from ..stats.points import quaternion_matrices
+    from ..rotations import quaternions_to_matrices
 
-    m = r @ quaternion_matrices(q)
+    m = r @ quaternions_to_matrices(q)
     w = np.sqrt(np.maximum(0.0, 1 + m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2])) / 2
     x = np.sqrt(np.maximum(0.0, 1 + m[:, 0, 0] - m[:, 1, 1] - m[:, 2, 2])) / 2
     y = np.sqrt(np.maximum(0.0, 1 - m[:, 0, 0] + m[:, 1, 1] - m[:, 2, 2])) / 2

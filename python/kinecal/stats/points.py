@@ -11,9 +11,10 @@ import numpy.typing as npt
 from ..exceptions import DataError
 from ..io.measurements import Measurements
 from ..robot import Robot
+from ..rotations import quaternions_to_matrices
 from .errors import ErrorStats, error_stats
 
-__all__ = ["PointErrors", "prediction_errors", "quaternion_matrices", "rotation_angles"]
+__all__ = ["PointErrors", "prediction_errors", "rotation_angles"]
 
 F = npt.NDArray[np.float64]
 
@@ -39,22 +40,6 @@ class PointErrors:
     @property
     def norms(self) -> F:
         return np.asarray(np.linalg.norm(self.position, axis=1))
-
-
-def quaternion_matrices(q: F) -> F:
-    """(n, 3, 3) rotation matrices of unit quaternions (n, 4) ``(w, x, y, z)``."""
-    w, x, y, z = (q[:, k] for k in range(4))
-    r = np.empty((len(q), 3, 3))
-    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    r[:, 0, 1] = 2 * (x * y - w * z)
-    r[:, 0, 2] = 2 * (x * z + w * y)
-    r[:, 1, 0] = 2 * (x * y + w * z)
-    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    r[:, 1, 2] = 2 * (y * z - w * x)
-    r[:, 2, 0] = 2 * (x * z - w * y)
-    r[:, 2, 1] = 2 * (y * z + w * x)
-    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return r
 
 
 def rotation_vectors(r: F) -> F:
@@ -117,7 +102,7 @@ def prediction_errors(
         pred = t[:, :3, 3]
         meas = data.points
         assert data.quaternions is not None
-        rm = quaternion_matrices(data.quaternions)
+        rm = quaternions_to_matrices(data.quaternions)
         angles = rotation_angles(rm @ np.transpose(t[:, :3, :3], (0, 2, 1)))
         return PointErrors(meas - pred, meas, pred, rows, angles)
     pred = robot.positions(data.joints)
