@@ -11,6 +11,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._convert import as_float_array, check_finite, to_bool, to_float, to_path
+from ._params import ParameterAccess
 from .exceptions import DataError, ModelError, UnknownParameterError
 from .io.csvfile import write_text_atomic
 
@@ -55,7 +56,7 @@ def _pose6(v: npt.ArrayLike, name: str) -> list[float]:
     return [float(x) for x in f]
 
 
-class Robot:
+class Robot(ParameterAccess):
     """A serial robot model: standard DH, modified DH (Craig) or Hayati-β links, base and tool frames, joint offsets
     and gains. Every geometric quantity is a named parameter (``j3.a``, ``j3.alpha``, ``j3.d``, ``j3.theta``,
     ``j3.beta``, ``j3.gain``, ``base.x`` … ``base.rx``, ``tool.x`` … ``tool.rx``), stored in SI units (m, rad).
@@ -65,6 +66,7 @@ class Robot:
     """
 
     __slots__ = ("_r",)
+    _r: _core.Robot
 
     def __init__(self, native: _core.Robot) -> None:
         if not isinstance(native, _core.Robot):
@@ -248,45 +250,6 @@ class Robot:
         """(J, 2) joint limits in SI units, NaN where unknown."""
         return self._r.joint_limits
 
-    @property
-    def parameter_names(self) -> list[str]:
-        """Parameter names in chain order: base, links, tool."""
-        return self._r.parameters.names
-
-    @property
-    def parameter_units(self) -> list[str]:
-        """SI unit of each parameter: ``"m"``, ``"rad"`` or ``"1"``."""
-        return self._r.parameters.units
-
-    @property
-    def values(self) -> FloatArray:
-        """Current parameter values (SI), chain order."""
-        return self._r.parameters.values
-
-    @property
-    def nominal(self) -> FloatArray:
-        """Nominal parameter values (SI), chain order."""
-        return self._r.parameters.nominal
-
-    @property
-    def identify(self) -> list[str]:
-        """Names of the parameters marked for identification."""
-        t = self._r.parameters
-        return [n for n, f in zip(t.names, t.identify, strict=True) if f]
-
-    @property
-    def params(self) -> dict[str, float]:
-        """``{name: current value}`` (SI)."""
-        return dict(zip(self._r.parameters.names, self._r.parameters.values.tolist(), strict=True))
-
-    def select(self, patterns: str | Iterable[str]) -> list[int]:
-        """Indices of the parameters matching names or ``*``-patterns (``"j*.theta"``, ``"base.*"``)."""
-        items = [patterns] if isinstance(patterns, str) else _seq(patterns, "patterns")
-        pats = [p for p in items if isinstance(p, str)]
-        if len(pats) != len(items):
-            raise DataError(f"`patterns` must be parameter names or patterns (strings), got {items!r}")
-        return self._r.select(pats)
-
     def _columns(self, params: str | Iterable[str] | None) -> list[int]:
         if params is None:
             return [i for i, f in enumerate(self._r.parameters.identify) if f]
@@ -327,11 +290,6 @@ class Robot:
     def identify_source(self) -> str:
         """Where the identify flags come from, in words: a robot file's [identify] table, the default set, …"""
         return self._r.identify_source
-
-    @property
-    def parameters(self) -> _core.ParameterTable:
-        """The parameters as one table: names, SI units, nominal and current values, identify flags."""
-        return self._r.parameters
 
     def _frame(self, name: str) -> list[float] | None:
         names = self._r.parameters.names

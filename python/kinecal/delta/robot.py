@@ -12,6 +12,7 @@ import numpy.typing as npt
 
 from .. import _core
 from .._convert import as_float_array, to_bool, to_float, to_int, to_path
+from .._params import ParameterAccess
 from ..exceptions import DataError, ModelError, UnknownParameterError
 from ..io.csvfile import write_text_atomic
 
@@ -70,7 +71,7 @@ def _motors(motors: object) -> tuple[F, bool]:
     return q, single
 
 
-class DeltaRobot:
+class DeltaRobot(ParameterAccess):
     """A rotary Delta robot after Vischer & Clavel, "Kinematic calibration of the parallel Delta robot" (1998).
 
     ``model`` is 24 (perfect parallelograms, 8 parameters per chain) or 54 (18 per chain: also the motor-axis angles,
@@ -83,6 +84,7 @@ class DeltaRobot:
     """
 
     __slots__ = ("_r", "_identify_source")
+    _r: _core.DeltaRobot
 
     def __init__(self, native: _core.DeltaRobot, identify_source: str | None = None) -> None:
         if not isinstance(native, _core.DeltaRobot):
@@ -141,39 +143,10 @@ class DeltaRobot:
         return self._r.source
 
     @property
-    def parameters(self) -> _core.ParameterTable:
-        """The parameter table: names, SI units, nominal and current values, identify flags."""
-        return self._r.parameters
-
-    @property
-    def parameter_names(self) -> list[str]:
-        """Parameter names, chain-major (``chain1.Dx`` … ``chain3.Lb`` or ``chain3.bz``)."""
-        return self._r.parameters.names
-
-    @property
-    def parameter_units(self) -> list[str]:
-        """SI unit of each parameter: ``"m"`` or ``"rad"``."""
-        return self._r.parameters.units
-
-    @property
-    def values(self) -> F:
-        """Current parameter values (SI)."""
-        return self._r.parameters.values
-
-    @property
-    def nominal(self) -> F:
-        """Nominal parameter values (SI)."""
-        return self._r.parameters.nominal
-
-    @property
-    def identify(self) -> list[str]:
-        """Names of the parameters marked for identification (default: all of model 24; all of model 54 but the
-        nearly unobservable amplifying set ``dz``, ``bx``, ``by``, ``bz``)."""
-        return [n for n, f in zip(self._r.parameters.names, self._r.parameters.identify, strict=True) if f]
-
-    @property
     def identify_source(self) -> str:
-        """Where the identify flags come from, in words (results report it as ``free_source``)."""
+        """Where the identify flags come from, in words (results report it as ``free_source``): the default set
+        (all of model 24; all of model 54 but the nearly unobservable amplifying set ``dz``, ``bx``, ``by``, ``bz``) or
+        the robot file's [identify] table."""
         if self._identify_source is not None:
             return self._identify_source
         t = self._r.parameters
@@ -187,25 +160,6 @@ class DeltaRobot:
                 "nominal as Vischer & Clavel 1998 do)"
             )
         return text if t.identify == default else "the robot file's [identify] table"
-
-    @property
-    def params(self) -> dict[str, float]:
-        """``{name: current value}`` (SI)."""
-        return dict(zip(self._r.parameters.names, self._r.parameters.values.tolist(), strict=True))
-
-    def select(self, patterns: str | Iterable[str]) -> list[int]:
-        """Indices of the parameters matching names or ``*``-patterns (``"chain*.Lb"``, ``"chain2.*"``)."""
-        if isinstance(patterns, str):
-            items: list[object] = [patterns]
-        else:
-            try:
-                items = list(patterns)
-            except TypeError:
-                raise DataError(f"`patterns` must be a name, a pattern or a list of them, got {patterns!r}") from None
-        pats = [p for p in items if isinstance(p, str)]
-        if len(pats) != len(items):
-            raise DataError(f"`patterns` must be parameter names or patterns (strings), got {items!r}")
-        return self._r.select(pats)
 
     # ---------------------------------------------------------------- derived robots
     def with_values(self, values: npt.ArrayLike) -> DeltaRobot:
