@@ -129,7 +129,7 @@ fn compliance_problem(n: usize) -> PositionModel {
         }
     }
     let mut qe = vec![0.0; q.len()];
-    kinecal_kinematics::eval::effective_joints(&nominal, &v, &q, &mut qe).unwrap();
+    kinecal_kinematics::eval::effective_joints(&nominal, &v, &q, None, &mut qe).unwrap();
     let prog = Program::with_values(&nominal, &v, Span::default(), &[]).unwrap();
     let mut p = vec![0.0; 3 * n];
     positions_batch(&prog, &qe, &mut p).unwrap();

@@ -72,7 +72,7 @@ fn configurations(r: &Robot, n: usize, rng: &mut Rng) -> Vec<f64> {
 /// TCP positions of the exact model (compliance included).
 fn positions(r: &Robot, v: &[f64], q: &[f64]) -> Vec<f64> {
     let mut qe = vec![0.0; q.len()];
-    effective_joints(r, v, q, &mut qe).unwrap();
+    effective_joints(r, v, q, None, &mut qe).unwrap();
     let prog = Program::with_values(r, v, Span::default(), &[]).unwrap();
     let mut p = vec![0.0; q.len() / 2];
     positions_batch(&prog, &qe, &mut p).unwrap();

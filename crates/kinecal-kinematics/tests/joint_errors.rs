@@ -58,7 +58,7 @@ fn gravity_robot() -> impl Strategy<Value = (Robot, Vec<f64>)> {
 /// End frames of the exact model (joint errors included) at parameter values `v`.
 fn frames(robot: &Robot, v: &[f64], q: &[f64]) -> Vec<f64> {
     let mut qe = vec![0.0; q.len()];
-    effective_joints(robot, v, q, &mut qe).unwrap();
+    effective_joints(robot, v, q, None, &mut qe).unwrap();
     let prog = Program::with_values(robot, v, Span::default(), &[]).unwrap();
     let mut out = vec![0.0; 16 * (q.len() / robot.n_joints())];
     fk_batch(&prog, &qe, &mut out).unwrap();
@@ -124,6 +124,7 @@ fn analytic(robot: &Robot, q: &[f64], cols: &[usize]) -> Vec<f64> {
         &v,
         cols,
         q,
+        None,
         JacobianKind::Pose,
         &mut jac,
         None,
@@ -235,7 +236,7 @@ fn kr6_coupling_is_included_and_matters() {
     assert!(e <= 1e-7, "max relative column error {e:e}");
     // Without the coupling: the geometric kernels' columns at the effective joints, compliance columns as analytic.
     let mut qe = vec![0.0; q.len()];
-    effective_joints(&r, &v, &q, &mut qe).unwrap();
+    effective_joints(&r, &v, &q, None, &mut qe).unwrap();
     let prog = Program::with_values(&r, &v, Span::default(), &cols).unwrap();
     let mut plain = vec![0.0; a.len()];
     kinecal_kinematics::eval::identification_jacobian_batch(

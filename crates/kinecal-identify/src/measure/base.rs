@@ -62,8 +62,8 @@ impl Base {
     }
 }
 
-/// The inherent methods every serial measurement model shares (`with_sigma`, `with_row_sigmas`, `robot`,
-/// `robot_at`); the type has a field `base: Base`.
+/// The inherent methods every serial measurement model shares (`with_sigma`, `with_row_sigmas`,
+/// `with_directions`, `robot`, `robot_at`); the type has a field `base: Base`.
 macro_rules! serial_model_methods {
     ($t:ty) => {
         impl $t {
@@ -84,6 +84,17 @@ macro_rules! serial_model_methods {
             /// non-positive or non-finite σ.
             pub fn with_row_sigmas(mut self, sigmas: Vec<f64>) -> Result<Self> {
                 self.base.set_row_sigmas(sigmas)?;
+                Ok(self)
+            }
+
+            /// The same model with the approach direction of every joint at every configuration of the chain
+            /// (`n × J`, −1/0/+1; see `kinecal_kinematics::eval::approach_directions`): needed when the robot's
+            /// backlash `jN.b` is non-zero or identified.
+            ///
+            /// # Errors
+            /// Shape and value errors naming `directions`.
+            pub fn with_directions(mut self, directions: &[f64]) -> Result<Self> {
+                self.base.chain.set_directions(directions)?;
                 Ok(self)
             }
 

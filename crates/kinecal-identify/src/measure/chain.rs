@@ -6,7 +6,8 @@ use crate::error::{data, shape, Result};
 use faer::reborrow::ReborrowMut;
 use faer::MatMut;
 use kinecal_kinematics::eval::{
-    check_joints, effective_joints, fk_batch, joint_error_jacobian_batch, positions_batch,
+    check_directions, check_joints, effective_joints, fk_batch, joint_error_jacobian_batch,
+    positions_batch,
 };
 use kinecal_kinematics::{JacobianKind, Parameter, Program, Robot, Span};
 
@@ -19,6 +20,8 @@ pub(crate) struct Chain {
     pub n: usize,
     /// Number of robot parameters (they come first in every model's parameter vector).
     pub np: usize,
+    /// The approach direction of every joint at every configuration (`n × J`, −1/0/+1), for backlash (`jN.b`).
+    pub directions: Option<Vec<f64>>,
 }
 
 impl Chain {
@@ -32,7 +35,24 @@ impl Chain {
             joints: alloc::copy("joint readings", joints)?,
             n,
             np: robot.parameters().len(),
+            directions: None,
         })
+    }
+
+    /// Set the approach directions of the configurations (`n × J`, each −1, 0 or +1).
+    ///
+    /// # Errors
+    /// Shape and value errors naming `directions` (row and column of a bad value).
+    pub fn set_directions(&mut self, directions: &[f64]) -> Result<()> {
+        check_directions(
+            "directions",
+            directions,
+            self.n,
+            self.robot.n_joints(),
+            false,
+        )?;
+        self.directions = Some(alloc::copy("approach directions", directions)?);
+        Ok(())
     }
 
     /// The robot's parameters (the start of every serial model's parameter table).
@@ -67,13 +87,19 @@ impl Chain {
     }
 
     /// The joint values the geometric kernels see at `x`: the readings, or, for a robot with joint-error terms
-    /// (compliance), the effective readings that include them.
+    /// (compliance, backlash, periodic errors), the effective readings that include them.
     fn kernel_joints(&self, x: &[f64]) -> Result<std::borrow::Cow<'_, [f64]>> {
         if !self.robot.joint_errors_active(self.robot_values(x)?, &[]) {
             return Ok(std::borrow::Cow::Borrowed(&self.joints));
         }
         let mut q = alloc::zeros("effective joint values", self.joints.len())?;
-        effective_joints(&self.robot, self.robot_values(x)?, &self.joints, &mut q)?;
+        effective_joints(
+            &self.robot,
+            self.robot_values(x)?,
+            &self.joints,
+            self.directions.as_deref(),
+            &mut q,
+        )?;
         Ok(std::borrow::Cow::Owned(q))
     }
 
@@ -135,6 +161,7 @@ impl Chain {
             self.robot_values(x)?,
             cols,
             &self.joints,
+            self.directions.as_deref(),
             kind,
             &mut jac,
             Some(&mut poses),

@@ -103,6 +103,9 @@ pub struct MeasurementSet<'a> {
     pub planes: &'a [f64],
     /// Plane data: the planes are unknown (their normals and offsets are identified, starting from `planes`).
     pub unknown_planes: bool,
+    /// The approach direction of every joint at every row (`n × J`, −1/0/+1; see
+    /// `kinecal_kinematics::eval::approach_directions`), for backlash (`jN.b`); `None`: not known.
+    pub directions: Option<&'a [f64]>,
 }
 
 impl MeasurementSet<'_> {
@@ -128,6 +131,7 @@ impl MeasurementSet<'_> {
             distances: &[],
             planes: &[],
             unknown_planes: false,
+            directions: None,
         }
     }
 }
@@ -197,7 +201,7 @@ fn points_model(robot: &Robot, set: &MeasurementSet<'_>, n: usize) -> Result<Poi
     for (row, &c) in config.iter().enumerate() {
         joints[c * nj..(c + 1) * nj].copy_from_slice(&set.joints[row * nj..(row + 1) * nj]);
     }
-    PointsModel::new(
+    let m = PointsModel::new(
         robot,
         &joints,
         &config,
@@ -205,7 +209,64 @@ fn points_model(robot: &Robot, set: &MeasurementSet<'_>, n: usize) -> Result<Poi
         set.points,
         set.point_offsets,
         set.point_names,
-    )
+    )?;
+    match set.directions {
+        None => Ok(m),
+        Some(d) => {
+            if d.len() != set.joints.len() {
+                return Err(shape(
+                    "directions",
+                    format!("length {n} × {nj} (one direction per row and joint)"),
+                    d.len().to_string(),
+                ));
+            }
+            // A pose's direction is its first row's; its other rows must agree (one pose is reached once).
+            let mut pd = crate::alloc::filled("pose directions", f64::NAN, g * nj)?;
+            for (row, &c) in config.iter().enumerate() {
+                for j in 0..nj {
+                    let (v, p) = (d[row * nj + j], &mut pd[c * nj + j]);
+                    if p.is_nan() {
+                        *p = v;
+                    } else if *p != v {
+                        return Err(crate::error::data_at(
+                            "directions",
+                            row,
+                            format!(
+                                "joint {}: the rows of one pose (equal joint readings) have different approach \
+                                 directions ({} and {v}); measure a pose reached from another side as a new pose",
+                                j + 1,
+                                *p
+                            ),
+                        ));
+                    }
+                }
+            }
+            m.with_directions(&pd)
+        }
+    }
+}
+
+/// `model` with the set's approach directions (one per row and joint), if it has any.
+fn dirs<M>(
+    model: M,
+    set: &MeasurementSet<'_>,
+    n: usize,
+    with: impl FnOnce(M, &[f64]) -> Result<M>,
+) -> Result<M> {
+    match set.directions {
+        None => Ok(model),
+        Some(d) => {
+            let nj = set.joints.len() / n.max(1);
+            if d.len() != set.joints.len() {
+                return Err(shape(
+                    "directions",
+                    format!("length {n} × {nj} (one direction per row and joint)"),
+                    d.len().to_string(),
+                ));
+            }
+            with(model, d)
+        }
+    }
 }
 
 /// The model of a measurement set: the one place where a kind becomes a [`Model`].
@@ -260,7 +321,12 @@ pub fn build_model(
             }
         }
         MeasurementKind::Position => {
-            let m = PositionModel::new(robot, set.joints, set.points)?;
+            let m = dirs(
+                PositionModel::new(robot, set.joints, set.points)?,
+                set,
+                n,
+                PositionModel::with_directions,
+            )?;
             match rows(&mut (0..n), 3) {
                 Some(s) => Box::new(m.with_row_sigmas(s?)?),
                 None => Box::new(m),
@@ -273,7 +339,12 @@ pub fn build_model(
                     "pose measurements need the measured orientations",
                 )
             })?;
-            let m = PoseModel::from_quaternions(robot, set.joints, set.points, quat)?;
+            let m = dirs(
+                PoseModel::from_quaternions(robot, set.joints, set.points, quat)?,
+                set,
+                n,
+                PoseModel::with_directions,
+            )?;
             match (has_sigma, sigmas.orientation) {
                 (true, Some(o)) => {
                     let mut s = crate::alloc::with_capacity("standard deviations", 6 * n)?;
@@ -296,7 +367,12 @@ pub fn build_model(
             }
         }
         MeasurementKind::Relative => {
-            let m = DisplacementModel::with_pairs(robot, set.joints, set.pairs, set.points)?;
+            let m = dirs(
+                DisplacementModel::with_pairs(robot, set.joints, set.pairs, set.points)?,
+                set,
+                n,
+                DisplacementModel::with_directions,
+            )?;
             match rows(&mut set.pairs.iter().map(|&(_, j)| j), 3) {
                 Some(s) => Box::new(m.with_row_sigmas(s?)?),
                 None => Box::new(m),
@@ -310,6 +386,7 @@ pub fn build_model(
                 set.target_names,
                 set.distances,
             )?;
+            let m = dirs(m, set, n, FixedPointModel::with_directions)?;
             match has_sigma.then_some(()) {
                 // σ of the socket rows per configuration; the distance rows take the first configuration's σ
                 Some(()) => {
@@ -326,6 +403,7 @@ pub fn build_model(
         }
         MeasurementKind::Plane => {
             let m = PlaneModel::new(robot, set.joints, set.targets, set.target_names, set.planes)?;
+            let m = dirs(m, set, n, PlaneModel::with_directions)?;
             let m = if set.unknown_planes {
                 m.with_unknown_planes()
             } else {
@@ -344,6 +422,7 @@ pub fn build_model(
                 set.target_xyz,
                 set.target_names,
             )?;
+            let m = dirs(m, set, n, TargetModel::with_directions)?;
             match rows(&mut (0..n), 3) {
                 Some(s) => Box::new(m.with_row_sigmas(s?)?),
                 None => Box::new(m),

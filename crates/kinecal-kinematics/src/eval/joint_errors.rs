@@ -1,6 +1,8 @@
 //! The joint-error layer: effective joint value = gain · reading + offset + Σ terms, evaluated ahead of the geometric
-//! kernels and fed to them through the chain rule. Today's term is joint compliance under gravity, δθⱼ = cⱼ τⱼ
-//! (Icli 2020, eq. 3.37), with τ from a static Newton–Euler pass (Craig 2005; Icli 2020 eq. 3.51–3.56).
+//! kernels and fed to them through the chain rule. The terms: joint compliance under gravity, δθⱼ = cⱼ τⱼ
+//! (Icli 2020, eq. 3.37), with τ from a static Newton–Euler pass (Craig 2005; Icli 2020 eq. 3.51–3.56), here; and
+//! backlash δθⱼ = bⱼ dⱼ and periodic errors δθⱼ = Σₕ sⱼₕ sin(h qⱼ) + cⱼₕ cos(h qⱼ), which need no masses
+//! (`joint_terms.rs`; the approach directions dⱼ in `directions.rs`).
 //!
 //! # The static Newton–Euler pass, in the world frame
 //! With every velocity and acceleration zero and the base accelerated by `a = −g` (g the gravity vector, world
@@ -20,6 +22,7 @@
 //! in the flange frame).
 
 use super::batch::{identification_jacobian_batch, joint_jacobian_batch};
+use super::joint_terms::Terms;
 use super::joints::check_joints;
 use super::program::Program;
 use super::JacobianKind;
@@ -270,27 +273,54 @@ impl<'a> Pass<'a> {
 }
 
 /// The effective joint readings of a robot with joint-error terms: `q_eff` such that `gain·q_eff + offset` is
-/// `gain·q + offset + δθ(q)` for every joint, so that the geometric kernels evaluate the model with its joint errors.
-/// `q` and `q_eff` are row-major `n × J`; a robot without joint-error terms copies `q`.
+/// `gain·q + offset + δθ(q, d)` for every joint, so that the geometric kernels evaluate the model with its joint
+/// errors (compliance, backlash, periodic terms). `q`, `directions` (the approach directions d, −1/0/+1, see
+/// [`approach_directions`](super::approach_directions)) and `q_eff` are row-major `n × J`; a robot whose terms are
+/// all zero copies `q`. `directions` may be `None` unless some backlash `jN.b` is non-zero.
 ///
 /// # Errors
-/// Shape and finiteness errors naming `joints` or `q_eff`; [`KinematicsError::InvalidField`](crate::KinematicsError)
-/// naming `jN.gain` for a zero gain on a joint with a compliance term.
-pub fn effective_joints(robot: &Robot, values: &[f64], q: &[f64], q_eff: &mut [f64]) -> Result<()> {
+/// Shape and finiteness errors naming `joints`, `directions` or `q_eff`;
+/// [`KinematicsError::InvalidField`](crate::KinematicsError) naming `directions` when a non-zero backlash has none or
+/// a direction is not −1, 0 or +1, or `jN.gain` for a zero gain on a joint with joint-error terms.
+pub fn effective_joints(
+    robot: &Robot,
+    values: &[f64],
+    q: &[f64],
+    directions: Option<&[f64]>,
+    q_eff: &mut [f64],
+) -> Result<()> {
     let nj = robot.n_joints();
     let n = check_joints(q, nj)?;
     check_len("q_eff", q_eff.len(), q.len(), || {
         format!("length {n} × {nj}")
     })?;
+    let terms = Terms::new(robot, values, &[], n, directions)?;
     q_eff.copy_from_slice(q);
     if !robot.joint_errors_active(values, &[]) {
         return Ok(());
     }
-    let mut pass = Pass::new(robot, values, &[])?;
-    for (qi, qo) in q.chunks_exact(nj).zip(q_eff.chunks_exact_mut(nj)) {
-        pass.forward(qi);
-        for (j, v) in qo.iter_mut().enumerate() {
-            *v += pass.deflection(j) / pass.gain(j);
+    let mut pass = if robot.compliance_active(values, &[]) {
+        Some(Pass::new(robot, values, &[])?)
+    } else {
+        None
+    };
+    let mut delta = vec![0.0; nj];
+    for (i, (qi, qo)) in q
+        .chunks_exact(nj)
+        .zip(q_eff.chunks_exact_mut(nj))
+        .enumerate()
+    {
+        if let Some(t) = &terms {
+            t.deflections(i, qi, &mut delta);
+            for (j, v) in qo.iter_mut().enumerate() {
+                *v += delta[j] / t.gains[j];
+            }
+        }
+        if let Some(pass) = &mut pass {
+            pass.forward(qi);
+            for (j, v) in qo.iter_mut().enumerate() {
+                *v += pass.deflection(j) / pass.gain(j);
+            }
         }
     }
     Ok(())
@@ -323,9 +353,10 @@ pub fn joint_torques(robot: &Robot, values: &[f64], q: &[f64]) -> Result<Vec<f64
 /// parameter indices `columns`), and the end frames into `poses`.
 ///
 /// `program` must be compiled from `robot` at `values` for `Span::default()` with the same `columns`; `q` are the
-/// joint readings (not the effective ones). Exact: the compliance columns, the gain columns of compliant joints and
-/// the coupling of the compliance terms with every geometric parameter that moves the masses or turns gravity
-/// relative to the joint axes (the module documentation gives the formulas).
+/// joint readings (not the effective ones), `directions` their approach directions (`n × J`, −1/0/+1; needed when a
+/// backlash is non-zero or among `columns`). Exact: the compliance, backlash and periodic columns, the gain columns
+/// of joints with terms and the coupling of the compliance terms with every geometric parameter that moves the
+/// masses or turns gravity relative to the joint axes (the module documentation gives the formulas).
 ///
 /// # Errors
 /// As [`identification_jacobian_batch`] and [`effective_joints`].
@@ -336,23 +367,47 @@ pub fn joint_error_jacobian_batch(
     values: &[f64],
     columns: &[usize],
     q: &[f64],
+    directions: Option<&[f64]>,
     kind: JacobianKind,
     jac: &mut [f64],
     poses: Option<&mut [f64]>,
 ) -> Result<()> {
+    let nj = robot.n_joints();
+    let n = check_joints(q, nj)?;
+    let terms = Terms::new(robot, values, columns, n, directions)?;
     if !robot.joint_errors_active(values, columns) {
         return identification_jacobian_batch(program, q, kind, jac, poses);
     }
-    let nj = robot.n_joints();
-    let n = check_joints(q, nj)?;
     if program.n_cols != columns.len() || program.n_joints != nj {
         return Err(invalid(
             "joint_error_jacobian_batch: the program was not compiled for these columns",
         ));
     }
-    let mut pass = Pass::new(robot, values, columns)?;
     let m = columns.len();
     let rows = kind.rows();
+    // Backlash and periodic terms: their deflections per configuration (`n × J`), added to the effective joints.
+    let mut q_eff = q.to_vec();
+    let mut delta = Vec::new();
+    if let Some(t) = &terms {
+        delta = vec![0.0; n * nj];
+        for i in 0..n {
+            let d = &mut delta[i * nj..(i + 1) * nj];
+            t.deflections(i, &q[i * nj..(i + 1) * nj], d);
+            for j in 0..nj {
+                q_eff[i * nj + j] += d[j] / t.gains[j];
+            }
+        }
+    }
+    if !robot.compliance_active(values, columns) {
+        identification_jacobian_batch(program, &q_eff, kind, jac, poses)?;
+        let mut jq = vec![0.0; 6 * nj * n];
+        joint_jacobian_batch(program, &q_eff, &mut jq)?;
+        if let Some(t) = &terms {
+            term_columns(robot, t, columns, q, &delta, &jq, rows, jac);
+        }
+        return Ok(());
+    }
+    let mut pass = Pass::new(robot, values, columns)?;
     // The compliant joints, by their index t among them.
     let comp: Vec<usize> = (0..nj)
         .filter(|&j| pass.g.compliance[j].is_some())
@@ -369,7 +424,6 @@ pub fn joint_error_jacobian_batch(
         .collect();
     let ejs: Vec<usize> = comp.iter().map(|&j| pass.g.joint_elem[j]).collect();
     // Pass 1: torques and effective joints.
-    let mut q_eff = q.to_vec();
     let mut tau = vec![0.0; n * nc];
     for i in 0..n {
         pass.forward(&q[i * nj..(i + 1) * nj]);
@@ -450,5 +504,40 @@ pub fn joint_error_jacobian_batch(
             }
         }
     }
+    if let Some(t) = &terms {
+        term_columns(robot, t, columns, q, &delta, &jq, rows, jac);
+    }
     Ok(())
+}
+
+/// The backlash and periodic columns and the gain corrections of joints with such terms (`joint_terms.rs`), added
+/// into `jac` (`(rows·n) × m`), from the joint Jacobians `jq` at the effective joints.
+#[allow(clippy::too_many_arguments)]
+fn term_columns(
+    robot: &Robot,
+    t: &Terms<'_>,
+    columns: &[usize],
+    q: &[f64],
+    delta: &[f64],
+    jq: &[f64],
+    rows: usize,
+    jac: &mut [f64],
+) {
+    let nj = robot.n_joints();
+    let m = columns.len();
+    let cols = t.columns(robot, columns);
+    if cols.is_empty() {
+        return;
+    }
+    for (i, (qi, di)) in q.chunks_exact(nj).zip(delta.chunks_exact(nj)).enumerate() {
+        let out = &mut jac[rows * i * m..rows * (i + 1) * m];
+        let jqi = &jq[6 * nj * i..6 * nj * (i + 1)];
+        for &(k, c) in &cols {
+            let (j, f) = t.factor(c, i, qi, di);
+            let f = f / t.gains[j];
+            for r in 0..rows {
+                out[r * m + k] += jqi[r * nj + j] * f;
+            }
+        }
+    }
 }

@@ -11,14 +11,17 @@
 //! Where things are: [`Program`] (`program.rs`) is a robot compiled by `compile.rs` for one span and parameter
 //! selection; `kernel.rs` holds the element loop and the Jacobian column formula, generic over [`Lane`] (`lane.rs`:
 //! `f64` or a SIMD group, with the vector sine and cosine of `sin_cos.rs`) and running on [`FrameT`] (`frame.rs`);
-//! `batch.rs` holds the batch drivers, `joint_errors.rs` the joint-error layer (compliance under gravity) that feeds
-//! them effective joint values and completes their Jacobians by the chain rule, `joints.rs` the one check of joint arrays, `workspace.rs` the caller-owned
+//! `batch.rs` holds the batch drivers, `joint_errors.rs` the joint-error layer (compliance under gravity; backlash and periodic terms in
+//! `joint_terms.rs`, the approach directions in `directions.rs`) that feeds them effective joint values and
+//! completes their Jacobians by the chain rule, `joints.rs` the one check of joint arrays, `workspace.rs` the caller-owned
 //! scratch space.
 
 mod batch;
 mod compile;
+mod directions;
 mod frame;
 mod joint_errors;
+mod joint_terms;
 mod joints;
 mod kernel;
 mod lane;
@@ -29,6 +32,10 @@ mod workspace;
 pub use batch::{
     fk_batch, identification_jacobian_batch, identification_jacobian_blocked, joint_jacobian_batch,
     positions_batch,
+};
+pub use directions::{
+    approach_directions, check_directions, direction_thresholds, DIRECTION_THRESHOLD_M,
+    DIRECTION_THRESHOLD_RAD,
 };
 pub use frame::{rotation_error, Frame, FrameT};
 pub use joint_errors::{effective_joints, joint_error_jacobian_batch, joint_torques};

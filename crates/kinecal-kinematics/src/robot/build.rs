@@ -271,6 +271,7 @@ impl Robot {
             urdf_joint_names: None,
             tool_param,
             gravity: None,
+            terms: None,
         })
     }
 }

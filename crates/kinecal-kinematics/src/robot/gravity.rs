@@ -112,16 +112,15 @@ impl Robot {
         self.gravity.as_deref()
     }
 
-    /// Whether the model has joint-error terms beyond gain and offset (today: joint compliance). Robots without them
-    /// are evaluated by the geometric kernels alone.
+    /// Whether the model has joint-error terms beyond gain and offset (joint compliance, backlash, periodic
+    /// errors). Robots without them are evaluated by the geometric kernels alone.
     pub fn has_joint_errors(&self) -> bool {
-        self.gravity.is_some()
+        self.gravity.is_some() || self.terms.is_some()
     }
 
-    /// Whether the joint-error layer changes anything at parameter values `values` for Jacobian columns `columns`:
-    /// some compliance is non-zero or is differentiated. When it does not, the geometric kernels alone are exact
-    /// (and as fast as for a robot without these terms).
-    pub fn joint_errors_active(&self, values: &[f64], columns: &[usize]) -> bool {
+    /// Whether the compliance terms change anything at `values` for Jacobian columns `columns`: some `jN.c` is
+    /// non-zero or differentiated.
+    pub fn compliance_active(&self, values: &[f64], columns: &[usize]) -> bool {
         match &self.gravity {
             None => false,
             Some(g) => g
@@ -130,6 +129,17 @@ impl Robot {
                 .flatten()
                 .any(|&p| values.get(p).is_some_and(|v| *v != 0.0) || columns.contains(&p)),
         }
+    }
+
+    /// Whether the joint-error layer changes anything at parameter values `values` for Jacobian columns `columns`:
+    /// some compliance, backlash or periodic term is non-zero or is differentiated. When none is, the geometric
+    /// kernels alone are exact (and as fast as for a robot without these terms).
+    pub fn joint_errors_active(&self, values: &[f64], columns: &[usize]) -> bool {
+        self.compliance_active(values, columns)
+            || self.terms.as_deref().is_some_and(|t| {
+                t.indices()
+                    .any(|p| values.get(p).is_some_and(|v| *v != 0.0) || columns.contains(&p))
+            })
     }
 
     /// A copy with a gravity model: link masses, the gravity vector, a default payload, and one compliance parameter
@@ -180,8 +190,9 @@ impl Robot {
                  zero",
             ));
         }
-        // Drop an earlier gravity model's parameters (they are the last ones).
-        let mut r = self.clone();
+        // Drop the backlash and periodic terms (re-applied at the end) and an earlier gravity model's parameters
+        // (they are the last ones).
+        let mut r = self.without_terms();
         if let Some(old) = &self.gravity {
             let first = old.compliance.iter().flatten().min().copied();
             if let Some(first) = first {
@@ -259,7 +270,7 @@ impl Robot {
             compliance,
             joint_elem,
         }));
-        Ok(r)
+        r.reapply_terms(self)
     }
 
     /// A copy with another payload (flange frame; `None`: none): the load a measurement set was taken with.

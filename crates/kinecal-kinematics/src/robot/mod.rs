@@ -3,18 +3,20 @@
 //!
 //! Where things are: the description ([`RobotSpec`], `spec.rs`), its validation and compilation into the
 //! elementary-transform sequence ([`Robot::new`], `build.rs`; the sequence's types in `chain.rs`), and parameter
-//! look-up by name and pattern (`select.rs`), and the gravity model with its joint-compliance parameters
-//! (`gravity.rs`, the joint-error layer's description).
+//! look-up by name and pattern (`select.rs`), and the joint-error layer's description: the gravity model with its
+//! joint-compliance parameters (`gravity.rs`), backlash and periodic joint errors (`joint_terms.rs`).
 
 mod build;
 mod chain;
 mod gravity;
+mod joint_terms;
 mod select;
 mod spec;
 mod urdf;
 
 pub use chain::{Axis, Element, Motion, Source};
 pub use gravity::{GravityModel, GravitySpec, Mass, STANDARD_GRAVITY};
+pub use joint_terms::{Harmonic, JointTerms, JointTermsSpec, MAX_HARMONIC};
 pub use select::glob_match;
 pub use spec::{Convention, FramePose, JointType, LinkSpec, RobotSpec, Unit};
 pub use urdf::{UrdfChainSpec, UrdfJointSpec};
@@ -82,6 +84,8 @@ pub struct Robot {
     tool_param: usize,
     /// Link masses, gravity and payload, with the compliance parameters they bring (the joint-error layer).
     gravity: Option<Box<GravityModel>>,
+    /// Backlash and periodic joint-error terms (`joint_terms.rs`), after the compliance parameters.
+    terms: Option<Box<JointTerms>>,
 }
 
 impl Robot {
@@ -102,7 +106,7 @@ impl Robot {
         self.links.len()
     }
     /// All parameters, in chain order: base, links, tool, then the joint-error parameters (`jN.c`, see
-    /// [`Robot::with_gravity`]).
+    /// [`Robot::with_gravity`]; then `jN.b`, `jN.h{h}s`, `jN.h{h}c`, see [`Robot::with_joint_terms`]).
     pub fn parameters(&self) -> &[Parameter] {
         &self.params
     }
@@ -238,6 +242,7 @@ impl Robot {
         if let Some(g) = self.gravity_spec() {
             r = r.with_gravity(&g)?;
         }
+        r = r.reapply_terms(self)?;
         for p in r.params.iter_mut() {
             if let Some(old) = self
                 .params

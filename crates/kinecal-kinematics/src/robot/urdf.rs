@@ -226,6 +226,7 @@ impl Robot {
             urdf_joint_names: Some(spec.joints.iter().map(|j| j.name.clone()).collect()),
             tool_param,
             gravity: None,
+            terms: None,
         })
     }
 

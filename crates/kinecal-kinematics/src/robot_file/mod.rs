@@ -6,6 +6,7 @@
 //! (`write.rs`) is its inverse.
 
 mod gravity;
+mod joint_terms;
 mod read;
 pub mod urdf;
 mod write;

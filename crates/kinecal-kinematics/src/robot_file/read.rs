@@ -64,6 +64,14 @@ pub(super) struct JointDoc {
     pub(super) com: Option<Spanned<Vec<f64>>>,
     /// Nominal joint compliance (file angle unit per N·m).
     pub(super) compliance: Option<Spanned<f64>>,
+    /// Nominal backlash `jN.b` (file angle unit, length unit for a prismatic joint); present: the joint has the term.
+    pub(super) backlash: Option<Spanned<f64>>,
+    /// Harmonic numbers of the joint's periodic error (`jN.h{h}s`, `jN.h{h}c`).
+    pub(super) harmonics: Option<Spanned<Vec<i64>>>,
+    /// Nominal sine coefficients, one per harmonic (file angle unit; default 0).
+    pub(super) harmonic_sin: Option<Spanned<Vec<f64>>>,
+    /// Nominal cosine coefficients, one per harmonic (file angle unit; default 0).
+    pub(super) harmonic_cos: Option<Spanned<Vec<f64>>>,
 }
 
 #[derive(Deserialize)]
@@ -223,6 +231,11 @@ pub fn parse(text: &str, path: &str) -> Result<RobotFile> {
     )? {
         robot = robot.with_gravity(&g).map_err(|e| in_file(&ctx, &doc, e))?;
     }
+    if let Some(t) = super::joint_terms::spec(&ctx, &joints, &spec.links, (ls, as_))? {
+        robot = robot
+            .with_joint_terms(&t)
+            .map_err(|e| in_file(&ctx, &doc, e))?;
+    }
     let identify_source = match &doc.identify {
         Some(id) if id.include.is_none() && id.exclude.is_none() => format!(
             "the default set of {path} (an empty [identify] table: every link's a, alpha, d, theta, beta)"
@@ -356,9 +369,15 @@ fn locate(doc: &FileDoc, field: &str) -> (String, std::ops::Range<usize>) {
                 "mass" => jd.mass.as_ref().map(|v| v.span()),
                 "com" => jd.com.as_ref().map(|v| v.span()),
                 "c" => jd.compliance.as_ref().map(|v| v.span()),
+                "b" => jd.backlash.as_ref().map(|v| v.span()),
+                "harmonics" => jd.harmonics.as_ref().map(|v| v.span()),
                 _ => None,
             };
-            let key = if key == "c" { "compliance" } else { key };
+            let key = match key {
+                "c" => "compliance",
+                "b" => "backlash",
+                k => k,
+            };
             (format!("joints[{n}].{key}"), span.unwrap_or(j.span()))
         }
         None => ("joints".to_string(), doc.joints.span()),

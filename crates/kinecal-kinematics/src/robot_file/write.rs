@@ -86,6 +86,7 @@ pub fn to_toml(
             );
         }
     }
+    let terms = robot.joint_terms_spec();
     for (i, l) in spec.links.iter().enumerate() {
         let _ = writeln!(s, "\n[[joints]]\ntype = \"{}\"", l.joint_type.as_str());
         let _ = writeln!(
@@ -121,6 +122,29 @@ pub fn to_toml(
             }
             if let Some(c) = g.compliance[i] {
                 let _ = writeln!(s, "compliance = {:?}", c * as_);
+            }
+        }
+        if let Some(t) = &terms {
+            if let Some(b) = t.backlash[i] {
+                let k = if l.joint_type == JointType::Prismatic {
+                    ls
+                } else {
+                    as_
+                };
+                let _ = writeln!(s, "backlash = {:?}", b * k);
+            }
+            let hs = &t.harmonics[i];
+            if !hs.is_empty() {
+                let list = |f: &dyn Fn(&crate::robot::Harmonic) -> String| {
+                    hs.iter().map(f).collect::<Vec<_>>().join(", ")
+                };
+                let _ = writeln!(
+                    s,
+                    "harmonics = [{}]\nharmonic_sin = [{}]\nharmonic_cos = [{}]",
+                    list(&|h| h.order.to_string()),
+                    list(&|h| format!("{:?}", h.sin * as_)),
+                    list(&|h| format!("{:?}", h.cos * as_)),
+                );
             }
         }
     }
