@@ -22,7 +22,7 @@ from ._convert import as_float_array, to_bool, to_float, to_int
 from .constraints import constraint_args
 from .diagnostics import check_units
 from .exceptions import DataError, IdentifiabilityError, KinecalError, UnknownParameterError
-from .io.measurements import Measurements
+from .io.measurements import Measurements, model_directions
 from .result import CalibrationResult
 from .robot import Robot
 from .start import FrameOption, PointOption, Start, plan, redundant_with_points
@@ -124,6 +124,7 @@ def _measurement_args(robot: Robot, data: Measurements, what: str) -> dict[str, 
         "target_xyz": np.ascontiguousarray(target_xyz, dtype=np.float64),
         "target_names": names,
         "sigma": sigma,
+        "directions": model_directions(robot, data),
     }
 
 

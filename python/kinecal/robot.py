@@ -10,7 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._convert import as_float_array, check_finite, to_bool, to_float, to_path
+from ._convert import as_float_array, check_finite, to_bool, to_float, to_int, to_path
 from .exceptions import DataError, ModelError, UnknownParameterError
 from .io.csvfile import write_text_atomic
 
@@ -45,6 +45,19 @@ def _joints(joints: object, n_joints: int) -> tuple[FloatArray, bool]:
         raise DataError(f"`joints` must have shape (n, {n_joints}) or ({n_joints},), got {q.shape}")
     check_finite(q, "joints")
     return q, single
+
+
+def _directions(directions: object, q: FloatArray, single: bool) -> FloatArray | None:
+    """Approach directions (n, J) (or (J,) with a single joint vector) as the core takes them; values are checked
+    there (−1, 0, +1)."""
+    if directions is None:
+        return None
+    d = as_float_array(directions, "directions")
+    if single and d.ndim == 1:
+        d = d.reshape(1, -1)
+    if d.shape != q.shape:
+        raise DataError(f"`directions` must have the shape of the joints {q.shape}, got {d.shape}")
+    return np.ascontiguousarray(d)
 
 
 def _pose6(v: npt.ArrayLike, name: str) -> list[float]:
@@ -400,23 +413,114 @@ class Robot:
         write_text_atomic(path, self.to_toml(length_unit, angle_unit))
 
     # ---------------------------------------------------------------- kinematics
-    def fk(self, joints: npt.ArrayLike, *, base: bool = True, tool: bool = True) -> FloatArray:
+    def fk(
+        self, joints: npt.ArrayLike, *, base: bool = True, tool: bool = True, directions: npt.ArrayLike | None = None
+    ) -> FloatArray:
         """Forward kinematics: joints (n, J) in rad (m for prismatic) → poses (n, 4, 4) in the world frame.
 
         A single joint vector (J,) gives one (4, 4) pose. ``base=False`` leaves out the base frame (poses in the robot
-        base frame); ``tool=False`` leaves out the tool frame (flange poses). Batches of 16384 or more configurations
-        run in parallel on ``RAYON_NUM_THREADS`` threads (see :meth:`identification_jacobian`).
+        base frame); ``tool=False`` leaves out the tool frame (flange poses). ``directions`` (n, J) of −1/0/+1: the
+        direction each joint approached the configuration from (:meth:`approach_directions`), required when the robot
+        has a non-zero backlash ``jN.b``. Batches of 16384 or more configurations run in parallel on
+        ``RAYON_NUM_THREADS`` threads (see :meth:`identification_jacobian`).
         """
         q, single = _joints(joints, self.n_joints)
-        out = self._r.fk(q, to_bool(base, "base"), to_bool(tool, "tool"))
+        out = self._r.fk(q, to_bool(base, "base"), to_bool(tool, "tool"), _directions(directions, q, single))
         return out[0] if single else out
 
-    def positions(self, joints: npt.ArrayLike, *, base: bool = True, tool: bool = True) -> FloatArray:
-        """TCP positions (n, 3) in metres, world frame (or (3,) for one joint vector). Batches of 16384 or more
-        configurations run in parallel on ``RAYON_NUM_THREADS`` threads (see :meth:`identification_jacobian`)."""
+    def positions(
+        self, joints: npt.ArrayLike, *, base: bool = True, tool: bool = True, directions: npt.ArrayLike | None = None
+    ) -> FloatArray:
+        """TCP positions (n, 3) in metres, world frame (or (3,) for one joint vector); ``directions`` as in
+        :meth:`fk`. Batches of 16384 or more configurations run in parallel on ``RAYON_NUM_THREADS`` threads (see
+        :meth:`identification_jacobian`)."""
         q, single = _joints(joints, self.n_joints)
-        out = self._r.positions(q, to_bool(base, "base"), to_bool(tool, "tool"))
+        out = self._r.positions(q, to_bool(base, "base"), to_bool(tool, "tool"), _directions(directions, q, single))
         return out[0] if single else out
+
+    def approach_directions(
+        self,
+        joints: npt.ArrayLike,
+        sets: Sequence[str] | None = None,
+        explicit: npt.ArrayLike | None = None,
+        thresholds: npt.ArrayLike | None = None,
+    ) -> FloatArray:
+        """The direction (−1, 0, +1) in which each joint approached each configuration, (n, J), by the order rule
+        (docs/formats.md): rows in order within their ``sets`` (one name per row; None: one set), the previous row of
+        the same set is where the robot came from; a joint that moved by at most its threshold keeps its previous
+        direction; the first row of a set has 0 unless ``explicit`` (n, J; −1/0/+1, NaN where not given) says
+        otherwise. ``thresholds`` (J,) default to 1e-5 rad for revolute joints and 1e-6 m for prismatic ones."""
+        q, _ = _joints(joints, self.n_joints)
+        n = q.shape[0]
+        if sets is None:
+            set_of_row: list[int] = []
+        else:
+            names = list(sets)
+            if len(names) != n:
+                raise DataError(f"`sets` must have {n} entries (one per row), got {len(names)}")
+            ids: dict[object, int] = {}
+            set_of_row = [ids.setdefault(s, len(ids)) for s in names]
+        ex = None if explicit is None else np.ascontiguousarray(as_float_array(explicit, "explicit"))
+        if ex is not None and ex.shape != q.shape:
+            raise DataError(f"`explicit` must have the shape of the joints {q.shape}, got {ex.shape}")
+        thr = None if thresholds is None else [float(x) for x in as_float_array(thresholds, "thresholds").ravel()]
+        return _core.approach_directions(self._r, q, set_of_row, ex, thr)
+
+    def with_backlash(self, joints: Iterable[int] | None = None, values: Mapping[int, float] | None = None) -> Robot:
+        """A copy with a backlash parameter ``jN.b`` (rad; m for a prismatic joint) on the moving joints ``joints``
+        (1-based link numbers; None: every moving joint), nominal 0 or ``values[N]``, fixed (free them by name, e.g.
+        ``free=["j*.b"]``). The model is δθⱼ = bⱼ·dⱼ, dⱼ the approach direction (docs/conventions.md). Periodic terms
+        the robot has are kept."""
+        links = self._term_links(joints, "joints", moving_only=True)
+        back, harm = self._terms()
+        vals = {} if values is None else {to_int(k, "values"): to_float(v, f"values[{k}]") for k, v in values.items()}
+        for i in links:
+            back[i] = vals.get(i + 1, back[i] if back[i] is not None else 0.0)
+        return Robot(self._r.with_joint_terms(back, harm))
+
+    def with_periodic_errors(self, harmonics: Iterable[int] = (1, 2), joints: Iterable[int] | None = None) -> Robot:
+        """A copy with periodic joint errors δθⱼ = Σₕ sⱼₕ·sin(h·qⱼ) + cⱼₕ·cos(h·qⱼ) (rad): parameters ``jN.h{h}s`` and
+        ``jN.h{h}c`` for each harmonic number h in ``harmonics`` on the revolute joints ``joints`` (1-based link
+        numbers; None: every revolute joint), nominal 0, fixed (free them by name, e.g. ``free=["j*.h*"]``). A
+        prismatic joint asked for is a ModelError naming it. Terms already present keep their values."""
+        hs = sorted({to_int(h, "harmonics") for h in harmonics})
+        if not hs:
+            raise DataError("`harmonics` is empty: give harmonic numbers, e.g. (1, 2)")
+        types = self._link_types()
+        revolute_only = joints is None
+        links = self._term_links(joints, "joints", moving_only=True)
+        back, harm = self._terms()
+        for i in links:
+            if revolute_only and types[i] != "revolute":
+                continue
+            have = {h[0]: h for h in harm[i]}
+            harm[i] = sorted([have.get(h, (h, 0.0, 0.0)) for h in hs] + [v for k, v in have.items() if k not in hs])
+        return Robot(self._r.with_joint_terms(back, harm))
+
+    def _link_types(self) -> list[str]:
+        return list(self._r.link_joint_types)
+
+    def _terms(self) -> tuple[list[float | None], list[list[tuple[int, float, float]]]]:
+        back, harm = self._r.joint_terms()
+        n = self.n_links
+        return (list(back) or [None] * n, [list(h) for h in harm] or [[] for _ in range(n)])
+
+    def _term_links(self, joints: Iterable[int] | None, what: str, *, moving_only: bool) -> list[int]:
+        types = self._link_types()
+        if joints is None:
+            return [i for i, t in enumerate(types) if t != "fixed" or not moving_only]
+        out = []
+        for j in joints:
+            k = to_int(j, what)
+            if not 1 <= k <= len(types):
+                raise DataError(f"`{what}`: link {k} does not exist (the robot has links 1..{len(types)})")
+            out.append(k - 1)
+        return out
+
+    @property
+    def has_backlash(self) -> bool:
+        """Whether the model has backlash parameters ``jN.b`` (then its evaluation takes approach directions)."""
+        return any(b is not None for b in self._r.joint_terms()[0])
 
     def identification_jacobian(
         self,
@@ -426,8 +530,10 @@ class Robot:
         kind: Literal["position", "pose"] = "position",
         base: bool = True,
         tool: bool = True,
+        directions: npt.ArrayLike | None = None,
     ) -> FloatArray:
-        """Analytic identification Jacobian of the TCP w.r.t. parameters.
+        """Analytic identification Jacobian of the TCP w.r.t. parameters (``directions`` as in :meth:`fk`; needed for
+        backlash columns ``jN.b`` and a non-zero backlash).
 
         ``params``: ``None`` for the parameters marked for identification, ``"all"``, or names/``*``-patterns
         (columns in chain order). Returns (3n, m) for ``kind="position"`` and (6n, m) for ``kind="pose"``: rows
@@ -437,11 +543,12 @@ class Robot:
         ``RAYON_NUM_THREADS``, read once per process; default: the CPUs available to it); the result is
         bit-identical to a serial computation.
         """
-        q, _ = _joints(joints, self.n_joints)
+        q, single = _joints(joints, self.n_joints)
         if not isinstance(kind, str) or kind not in ("position", "pose"):
             raise DataError(f'`kind` must be "position" or "pose", got {kind!r}')
         b, t = to_bool(base, "base"), to_bool(tool, "tool")
-        jac, _ = self._r.identification_jacobian(q, self._columns(params), kind, b, t, poses=False)
+        d = _directions(directions, q, single)
+        jac, _ = self._r.identification_jacobian(q, self._columns(params), kind, b, t, poses=False, directions=d)
         return jac
 
     def joint_jacobian(self, joints: npt.ArrayLike, *, base: bool = True, tool: bool = True) -> FloatArray:

@@ -48,12 +48,14 @@ def random_joints(
     budget = max(10_000, MAX_DRAWS_PER_CONFIGURATION * n)
     found: list[np.ndarray] = []
     drawn = 0
+    # the height test is geometric: a backlash (µrad) does not matter, its direction is taken as unknown (0)
+    rest = np.zeros(robot.n_joints) if robot.has_backlash else None
     # One candidate per draw, so that the random stream (and so every simulated data set) does not depend on how
     # many candidates are rejected in a batch.
     while len(found) < n and drawn < budget:
         q = np.radians(np.round(np.degrees(rng.uniform(lim[:, 0], lim[:, 1])) / res) * res)
         drawn += 1
-        if robot.positions(q, base=False, tool=False)[2] > h:
+        if robot.positions(q, base=False, tool=False, directions=rest)[2] > h:
             found.append(q)
     if len(found) < n:
         raise DataError(
@@ -65,21 +67,47 @@ def random_joints(
 
 
 def simulate_positions(
-    truth: Robot, n: int, seed: int, *, noise: float = 10e-6, prefix: str = "p", **joint_options: float
+    truth: Robot,
+    n: int,
+    seed: int,
+    *,
+    noise: float = 10e-6,
+    prefix: str = "p",
+    sets: int | None = None,
+    explicit_directions: bool = False,
+    **joint_options: float,
 ) -> Measurements:
     """A laser-tracker-like position campaign: the TCP of ``truth`` measured in the world frame with ``noise`` (m,
-    per axis, Gaussian) at ``n`` random configurations (see :func:`random_joints`)."""
+    per axis, Gaussian) at ``n`` random configurations (see :func:`random_joints`), visited in row order.
+
+    The motion order is recorded: with ``sets`` (a number), the rows are split into that many consecutive sets
+    ``s1``, ``s2``, … (each starts from an unknown direction); a truth with backlash (``jN.b``) is measured with
+    the approach directions of that order (:meth:`Robot.approach_directions`; one set when ``sets`` is None).
+    ``explicit_directions`` also records those directions in ``directions`` (as a file's ``dir1`` … columns would)."""
     if not isinstance(truth, Robot):
         raise DataError("`truth` must be a kinecal.Robot")
     n = to_int(n, "n")
     sd = to_float(noise, "noise")
     if not (math.isfinite(sd) and sd >= 0):
         raise DataError(f"`noise` must be finite and ≥ 0 (m), got {noise!r}")
+    k = None if sets is None else to_int(sets, "sets")
+    if k is not None and not 1 <= k <= max(n, 1):
+        raise DataError(f"`sets` must be between 1 and n = {n}, got {sets!r}")
     rng = np.random.default_rng(to_int(seed, "seed"))
     q = random_joints(truth, n, rng, **joint_options)
-    p = truth.positions(q) + rng.normal(0.0, sd, (n, 3))
+    set_names = None if k is None else [f"s{i * k // n + 1}" for i in range(n)]
+    d = truth.approach_directions(q, set_names) if truth.has_backlash or explicit_directions else None
+    p = truth.positions(q, directions=d) + rng.normal(0.0, sd, (n, 3))
     samples = [f"{prefix}{i + 1}" for i in range(n)]
-    return Measurements("position", q, p, samples=samples, source=f"<simulated {truth.name}, seed {seed}>")
+    return Measurements(
+        "position",
+        q,
+        p,
+        samples=samples,
+        sets=set_names,
+        source=f"<simulated {truth.name}, seed {seed}>",
+        directions=d if explicit_directions else None,
+    )
 
 
 def write_measurements_csv(path: str, m: Measurements, header_comment: str = "", decimals: int = 4) -> None:

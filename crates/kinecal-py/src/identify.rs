@@ -7,8 +7,8 @@ use crate::results::{PyIdentification, PyResidualStats};
 use crate::robot::PyRobot;
 use faer::Mat;
 use kinecal_identify::measure::{
-    average_repeats, build_model, check_values, constraint_notes, MeasurementKind, MeasurementSet,
-    Sigmas, SocketDistance,
+    average_repeats, build_model, check_values, constraint_notes, group_rows, MeasurementKind,
+    MeasurementSet, Sigmas, SocketDistance, REPEAT_RESOLUTION,
 };
 use kinecal_identify::model::{bounds_by_name, select};
 use kinecal_identify::{
@@ -89,6 +89,7 @@ struct Arrays<'py> {
     sigma: Option<PyReadonlyArray1<'py, f64>>,
     point_offsets: Option<PyReadonlyArray2<'py, f64>>,
     planes: Option<PyReadonlyArray2<'py, f64>>,
+    directions: Option<PyReadonlyArray2<'py, f64>>,
 }
 
 /// The index arrays and names of a call.
@@ -112,9 +113,17 @@ impl Arrays<'_> {
         labels: &'a Labels,
     ) -> PyResult<MeasurementSet<'a>> {
         let (pairs, targets, target_names) = (&labels.pairs, &labels.targets, &labels.target_names);
+        let joints = slice2(py, &self.joints, "joints", robot.n_joints())?;
+        let nj = robot.n_joints();
         Ok(MeasurementSet {
             kind,
-            joints: slice2(py, &self.joints, "joints", robot.n_joints())?,
+            joints,
+            directions: crate::joint_errors::directions_slice(
+                py,
+                &self.directions,
+                joints.len() / nj.max(1),
+                nj,
+            )?,
             points: slice2(py, &self.points, "points", 3)?,
             quaternions: match &self.quaternions {
                 Some(q) => Some(slice2(py, q, "quaternions", 4)?),
@@ -142,6 +151,55 @@ impl Arrays<'_> {
             unknown_planes: labels.unknown_planes,
         })
     }
+}
+
+/// The approach directions of averaged repeats (those of each group's first row), after checking that the rows of
+/// every group share them: a configuration reached from two sides is not a repeat for a model with backlash.
+fn averaged_directions(
+    set: &MeasurementSet<'_>,
+    nj: usize,
+    first_rows: &[usize],
+) -> Result<Option<Vec<f64>>, IdentifyError> {
+    let Some(d) = set.directions else {
+        return Ok(None);
+    };
+    let n = set.joints.len() / nj.max(1);
+    let tag = |i: usize| match set.kind {
+        MeasurementKind::Target => set.targets.get(i).map_or(0, |&t| t as i64),
+        _ => set.point_of_row.get(i).map_or(0, |&p| p as i64),
+    };
+    let key = |i: usize, with_d: bool, out: &mut Vec<i64>| {
+        out.extend(
+            set.joints[i * nj..(i + 1) * nj]
+                .iter()
+                .map(|v| (v / REPEAT_RESOLUTION).round() as i64),
+        );
+        out.push(tag(i));
+        if with_d {
+            out.extend(d[i * nj..(i + 1) * nj].iter().map(|&v| v as i64));
+        }
+    };
+    let (mut plain, mut with) = (Vec::new(), Vec::new());
+    for i in 0..n {
+        key(i, false, &mut plain);
+        key(i, true, &mut with);
+    }
+    let (_, g) = group_rows(&plain, nj + 1)?;
+    let (_, gd) = group_rows(&with, 2 * nj + 1)?;
+    if g != gd {
+        return Err(IdentifyError::InvalidData {
+            what: "directions".into(),
+            row: None,
+            reason: "some repeated configurations were approached from different directions, which a model with \
+                     backlash tells apart: calibrate with repeats=\"keep\""
+                .into(),
+        });
+    }
+    let mut out = Vec::with_capacity(first_rows.len() * nj);
+    for &r in first_rows {
+        out.extend_from_slice(&d[r * nj..(r + 1) * nj]);
+    }
+    Ok(Some(out))
 }
 
 fn socket_distances(d: Vec<(usize, usize, f64)>) -> Vec<SocketDistance> {
@@ -194,7 +252,8 @@ pub(crate) fn parse_loss(py: Python<'_>, loss: &str, huber_k: f64) -> PyResult<L
     point_of_row = Vec::new(), point_names = Vec::new(), point_offsets = None, distances = Vec::new(), planes = None,
     unknown_planes = false, method = "lm", subspace = false, rank_rtol = None, hayes_threshold = false, loss = "squared", huber_k = 1.5,
     bounds = None, damping = 1e-6, toward_nominal = false, free = None, sigma_position = None,
-    sigma_orientation = None, max_iterations = 100, return_jacobian = false, repeats = "average"))]
+    sigma_orientation = None, max_iterations = 100, return_jacobian = false, repeats = "average",
+    directions = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify<'py>(
     py: Python<'py>,
@@ -229,6 +288,7 @@ pub fn identify<'py>(
     max_iterations: usize,
     return_jacobian: bool,
     repeats: &str,
+    directions: Option<PyReadonlyArray2<'py, f64>>,
 ) -> PyResult<PyIdentification> {
     let average = match repeats {
         "average" => true,
@@ -251,6 +311,7 @@ pub fn identify<'py>(
         sigma,
         point_offsets,
         planes,
+        directions,
     };
     let labels = Labels {
         pairs,
@@ -279,10 +340,15 @@ pub fn identify<'py>(
         } else {
             None
         };
+        let avg_dirs = match &averaged {
+            Some(a) => averaged_directions(&set, r.n_joints(), &a.first_rows)?,
+            None => None,
+        };
         let (model, rows, summary) = match &averaged {
             Some(a) => {
                 let avg = MeasurementSet {
                     joints: &a.joints,
+                    directions: avg_dirs.as_deref(),
                     points: &a.points,
                     targets: &a.targets,
                     sigma: Some(&a.sigma),
@@ -382,7 +448,7 @@ pub fn identify<'py>(
 #[pyfunction]
 #[pyo3(signature = (robot, kind, joints, points, quaternions, pairs, targets, target_xyz, target_names, sigma, *,
     point_of_row = Vec::new(), point_names = Vec::new(), point_offsets = None, distances = Vec::new(), planes = None,
-    unknown_planes = false))]
+    unknown_planes = false, directions = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn residual_stats<'py>(
     py: Python<'py>,
@@ -402,6 +468,7 @@ pub fn residual_stats<'py>(
     distances: Vec<(usize, usize, f64)>,
     planes: Option<PyReadonlyArray2<'py, f64>>,
     unknown_planes: bool,
+    directions: Option<PyReadonlyArray2<'py, f64>>,
 ) -> PyResult<PyResidualStats> {
     let r = &robot.inner;
     let kind = parse_kind(py, kind)?;
@@ -413,6 +480,7 @@ pub fn residual_stats<'py>(
         sigma,
         point_offsets,
         planes,
+        directions,
     };
     let labels = Labels {
         pairs,

@@ -1,16 +1,32 @@
-//! The binding side of the joint-error layer (joint compliance under gravity): effective joint values for the FK-type
-//! batches and the payload argument.
+//! The binding side of the joint-error layer (joint compliance under gravity, backlash, periodic errors): effective
+//! joint values for the FK-type batches, the directions and payload arguments, the approach-direction rule.
 
 use crate::errors::{raise, Kind};
 use kinecal_kinematics::eval::effective_joints;
 use kinecal_kinematics::robot::Mass;
 use kinecal_kinematics::{KinematicsError, Robot};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 /// The effective joint values of `q` (`n × J`) when the robot's joint errors are active, else `None` (the readings
-/// are used as they are: no copy, no cost).
-pub(crate) fn effective(robot: &Robot, q: &[f64]) -> Result<Option<Vec<f64>>, KinematicsError> {
+/// are used as they are: no copy, no cost). `directions`: the approach directions (`n × J`), needed for a non-zero
+/// backlash.
+pub(crate) fn effective(
+    robot: &Robot,
+    q: &[f64],
+    directions: Option<&[f64]>,
+) -> Result<Option<Vec<f64>>, KinematicsError> {
     let values = robot.values();
+    if let Some(d) = directions {
+        let nj = robot.n_joints();
+        kinecal_kinematics::eval::check_directions(
+            "directions",
+            d,
+            q.len() / nj.max(1),
+            nj,
+            false,
+        )?;
+    }
     if !robot.joint_errors_active(&values, &[]) {
         return Ok(None);
     }
@@ -20,7 +36,7 @@ pub(crate) fn effective(robot: &Robot, q: &[f64]) -> Result<Option<Vec<f64>>, Ki
             reason: format!("cannot allocate {} effective joint values", q.len()),
         })?;
     out.resize(q.len(), 0.0);
-    effective_joints(robot, &values, q, &mut out)?;
+    effective_joints(robot, &values, q, directions, &mut out)?;
     Ok(Some(out))
 }
 
@@ -52,4 +68,54 @@ pub(crate) fn payload(
             "`payload.com` is missing: a payload needs its centre of mass (x, y, z in the flange frame, m)".into(),
         )),
     }
+}
+
+/// Borrow an optional `directions` array of shape (n, J) as a slice.
+pub(crate) fn directions_slice<'a>(
+    py: Python<'_>,
+    d: &'a Option<PyReadonlyArray2<'_, f64>>,
+    n: usize,
+    nj: usize,
+) -> PyResult<Option<&'a [f64]>> {
+    let Some(d) = d else { return Ok(None) };
+    let shape = d.shape();
+    if shape != [n, nj] {
+        return Err(raise(
+            py,
+            Kind::Data,
+            format!("`directions` must have shape ({n}, {nj}) like the joints, got {shape:?}"),
+        ));
+    }
+    d.as_slice().map(Some).map_err(|_| {
+        raise(
+            py,
+            Kind::Data,
+            "`directions` must be a C-contiguous float64 array".into(),
+        )
+    })
+}
+
+/// The approach directions of joint readings by the order rule (`kinecal_kinematics::eval::approach_directions`):
+/// joints (n, J), the set of each row (empty: one set), explicit directions (n, J; NaN where not given) or None,
+/// thresholds (J) or None for the robot's defaults → (n, J) of −1/0/+1.
+#[pyfunction]
+#[pyo3(signature = (robot, joints, set_of_row, explicit = None, thresholds = None))]
+pub fn approach_directions<'py>(
+    py: Python<'py>,
+    robot: &crate::robot::PyRobot,
+    joints: PyReadonlyArray2<'py, f64>,
+    set_of_row: Vec<usize>,
+    explicit: Option<PyReadonlyArray2<'py, f64>>,
+    thresholds: Option<Vec<f64>>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let r = &robot.inner;
+    let nj = r.n_joints();
+    let (q, n) = crate::arrays::joints_slice(py, &joints, nj)?;
+    let ex = directions_slice(py, &explicit, n, nj)?;
+    let t = thresholds.unwrap_or_else(|| kinecal_kinematics::eval::direction_thresholds(r));
+    let d = crate::errors::attached(
+        py,
+        kinecal_kinematics::eval::approach_directions(q, nj, &set_of_row, ex, &t),
+    )?;
+    PyArray1::from_vec(py, d).reshape([n, nj])
 }

@@ -67,5 +67,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(design::design_indices, m)?)?;
     m.add_function(wrap_pyfunction!(design::detmax, m)?)?;
     m.add_function(wrap_pyfunction!(design::random_selection, m)?)?;
+    m.add_function(wrap_pyfunction!(joint_errors::approach_directions, m)?)?;
     Ok(())
 }

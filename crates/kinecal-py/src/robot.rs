@@ -9,6 +9,7 @@ use kinecal_kinematics::eval::{
     fk_batch, identification_jacobian_batch, joint_error_jacobian_batch, joint_jacobian_batch,
     positions_batch, Program, Span,
 };
+use kinecal_kinematics::robot::{Harmonic, JointTermsSpec};
 use kinecal_kinematics::robot_file::{self, FileUnits, RobotFile};
 use kinecal_kinematics::{builtin, FramePose, KinematicsError, LinkSpec, Robot, RobotSpec};
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
@@ -71,17 +72,19 @@ fn fk_type_batch(
     py: Python<'_>,
     robot: &Robot,
     joints: &PyReadonlyArray2<'_, f64>,
+    directions: &Option<PyReadonlyArray2<'_, f64>>,
     span: Span,
     (width, min_chunk): (usize, usize),
     kernel: BatchKernel,
 ) -> PyResult<(Output, usize)> {
     let nj = robot.n_joints();
     let (q, n) = joints_slice(py, joints, nj)?;
+    let d = joint_errors::directions_slice(py, directions, n, nj)?;
     let mut out = reserve(width, n)?;
     detached(py, || {
         let prog = Program::new(robot, span, &[])?;
-        // Joint errors (compliance under gravity): the kernels see the effective joint values.
-        let q_eff = joint_errors::effective(robot, q)?;
+        // Joint errors (compliance, backlash, periodic terms): the kernels see the effective joint values.
+        let q_eff = joint_errors::effective(robot, q, d)?;
         let q = q_eff.as_deref().unwrap_or(q);
         run_batch(q, n, nj, min_chunk, &mut out, None, |q, o, _| {
             kernel(&prog, q, o)
@@ -252,6 +255,15 @@ impl PyRobot {
             .map(|t| t.as_str())
             .collect()
     }
+    /// Joint type of each link (moving and fixed), link order.
+    #[getter]
+    fn link_joint_types(&self) -> Vec<&'static str> {
+        self.inner
+            .links()
+            .iter()
+            .map(|l| l.joint_type.as_str())
+            .collect()
+    }
     /// Joint limits (J, 2), SI; NaN where unknown.
     #[getter]
     fn joint_limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
@@ -337,6 +349,51 @@ impl PyRobot {
         Ok(self.wrap(attached(py, self.inner.with_payload(p))?))
     }
 
+    /// A copy with backlash and periodic joint-error terms, per link: `backlash` the nominal `jN.b` (rad, m for a
+    /// prismatic joint) or None for no term; `harmonics` a list of (h, sin, cos) nominal coefficients (rad). The
+    /// new parameters are fixed; an existing set of such terms is replaced (kept terms keep their identify flag).
+    fn with_joint_terms(
+        &self,
+        py: Python<'_>,
+        backlash: Vec<Option<f64>>,
+        harmonics: Vec<Vec<(u32, f64, f64)>>,
+    ) -> PyResult<PyRobot> {
+        let spec = JointTermsSpec {
+            backlash,
+            harmonics: harmonics
+                .into_iter()
+                .map(|h| {
+                    h.into_iter()
+                        .map(|(order, sin, cos)| Harmonic { order, sin, cos })
+                        .collect()
+                })
+                .collect(),
+        };
+        Ok(self.wrap(attached(py, self.inner.with_joint_terms(&spec))?))
+    }
+
+    /// The backlash and periodic terms per link: (backlash values or None, [(h, sin, cos), …]); both lists empty
+    /// for a robot without such terms.
+    #[allow(clippy::type_complexity)]
+    fn joint_terms(&self) -> (Vec<Option<f64>>, Vec<Vec<(u32, f64, f64)>>) {
+        match self.inner.joint_terms_spec() {
+            None => (Vec::new(), Vec::new()),
+            Some(t) => (
+                t.backlash,
+                t.harmonics
+                    .into_iter()
+                    .map(|h| h.into_iter().map(|x| (x.order, x.sin, x.cos)).collect())
+                    .collect(),
+            ),
+        }
+    }
+
+    /// Whether evaluating this robot needs the approach directions of the joints (a non-zero backlash).
+    #[getter]
+    fn needs_directions(&self) -> bool {
+        self.inner.needs_directions(&self.inner.values(), &[])
+    }
+
     /// The payload (mass kg, centre of mass m in the flange frame), or None.
     #[getter]
     fn payload(&self) -> Option<(f64, [f64; 3])> {
@@ -386,18 +443,20 @@ impl PyRobot {
 
     /// Batch forward kinematics: joints (n, J) → poses (n, 4, 4). Batches of ≥ 16384 configurations run in parallel
     /// on rayon's global pool (`RAYON_NUM_THREADS`), bit-identical to a serial run.
-    #[pyo3(signature = (joints, base = true, tool = true))]
+    #[pyo3(signature = (joints, base = true, tool = true, directions = None))]
     fn fk<'py>(
         &self,
         py: Python<'py>,
         joints: PyReadonlyArray2<'py, f64>,
         base: bool,
         tool: bool,
+        directions: Option<PyReadonlyArray2<'py, f64>>,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let (out, n) = fk_type_batch(
             py,
             &self.inner,
             &joints,
+            &directions,
             span(base, tool),
             (16, MIN_CHUNK_FK),
             fk_batch,
@@ -407,18 +466,20 @@ impl PyRobot {
 
     /// Batch TCP positions: joints (n, J) → (n, 3). Batches of ≥ 16384 configurations run in parallel on rayon's
     /// global pool (`RAYON_NUM_THREADS`), bit-identical to a serial run.
-    #[pyo3(signature = (joints, base = true, tool = true))]
+    #[pyo3(signature = (joints, base = true, tool = true, directions = None))]
     fn positions<'py>(
         &self,
         py: Python<'py>,
         joints: PyReadonlyArray2<'py, f64>,
         base: bool,
         tool: bool,
+        directions: Option<PyReadonlyArray2<'py, f64>>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (out, n) = fk_type_batch(
             py,
             &self.inner,
             &joints,
+            &directions,
             span(base, tool),
             (3, MIN_CHUNK_FK),
             positions_batch,
@@ -430,7 +491,8 @@ impl PyRobot {
     /// with r = 3 (kind "position") or 6 ("pose", rows [dp; dω] in the world frame). The poses are computed only
     /// when `poses` is true. Batches of ≥ 2048 configurations run in parallel on rayon's global thread pool
     /// (`RAYON_NUM_THREADS`), with results bit-identical to a serial run.
-    #[pyo3(signature = (joints, columns, kind = "position", base = true, tool = true, poses = true))]
+    #[pyo3(signature = (joints, columns, kind = "position", base = true, tool = true, poses = true,
+        directions = None))]
     #[allow(clippy::too_many_arguments)]
     fn identification_jacobian<'py>(
         &self,
@@ -441,10 +503,12 @@ impl PyRobot {
         base: bool,
         tool: bool,
         poses: bool,
+        directions: Option<PyReadonlyArray2<'py, f64>>,
     ) -> PyResult<JacAndPoses<'py>> {
         let kind = parse::jacobian_kind(py, kind)?;
         let nj = self.inner.n_joints();
         let (q, n) = joints_slice(py, &joints, nj)?;
+        let dirs = joint_errors::directions_slice(py, &directions, n, nj)?;
         let robot = &self.inner;
         let (rows, m) = (kind.rows(), columns.len());
         // Compile first: bad `columns` are refused before any output is allocated.
@@ -452,8 +516,10 @@ impl PyRobot {
         let mut jac = reserve(rows * m, n)?;
         let mut pose_out = if poses { Some(reserve(16, n)?) } else { None };
         let values = robot.values();
-        // Joint errors (compliance under gravity) active: the joint-error layer's exact Jacobian, per piece.
-        let active = robot.joint_errors_active(&values, &columns);
+        // Joint errors (compliance, backlash, periodic terms) active: the joint-error layer's exact Jacobian, per
+        // piece, with the directions of the piece's rows (found from where the piece starts in `q`).
+        let active = robot.joint_errors_active(&values, &columns) || dirs.is_some();
+        let q0 = q.as_ptr() as usize;
         detached(py, || {
             run_batch(
                 q,
@@ -462,11 +528,21 @@ impl PyRobot {
                 MIN_CHUNK,
                 &mut jac,
                 pose_out.as_mut(),
-                |q, j, p| match active {
+                |qp, j, p| match active {
                     true => {
-                        joint_error_jacobian_batch(&prog, robot, &values, &columns, q, kind, j, p)
+                        let d = match dirs {
+                            Some(d) if qp.len() <= d.len() => {
+                                let start =
+                                    (qp.as_ptr() as usize - q0) / std::mem::size_of::<f64>();
+                                d.get(start..start + qp.len())
+                            }
+                            _ => dirs,
+                        };
+                        joint_error_jacobian_batch(
+                            &prog, robot, &values, &columns, qp, d, kind, j, p,
+                        )
                     }
-                    false => identification_jacobian_batch(&prog, q, kind, j, p),
+                    false => identification_jacobian_batch(&prog, qp, kind, j, p),
                 },
             )
         })?;
@@ -478,19 +554,21 @@ impl PyRobot {
 
     /// Geometric joint Jacobian: joints (n, J) → (n, 6, J), rows [dp; dω] in the world frame. Batches of ≥ 2048
     /// configurations run in parallel on rayon's global pool (`RAYON_NUM_THREADS`), bit-identical to a serial run.
-    #[pyo3(signature = (joints, base = true, tool = true))]
+    #[pyo3(signature = (joints, base = true, tool = true, directions = None))]
     fn joint_jacobian<'py>(
         &self,
         py: Python<'py>,
         joints: PyReadonlyArray2<'py, f64>,
         base: bool,
         tool: bool,
+        directions: Option<PyReadonlyArray2<'py, f64>>,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let nj = self.inner.n_joints();
         let (out, n) = fk_type_batch(
             py,
             &self.inner,
             &joints,
+            &directions,
             span(base, tool),
             (6 * nj, MIN_CHUNK),
             joint_jacobian_batch,

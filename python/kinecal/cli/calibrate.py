@@ -91,8 +91,9 @@ def run(args: argparse.Namespace) -> int:
     free = args.free
     comparison = None
     if args.compare is not None:
-        from ..stats.models import compare_models, default_models
+        from ..stats.models import candidate_robot, compare_models, default_models
 
+        robot = candidate_robot(robot)  # the backlash and periodic terms the candidates free
         models: dict[str, list[str]] = default_models(robot, data)
         if args.free:
             models["--free"] = list(args.free)

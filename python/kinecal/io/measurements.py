@@ -9,8 +9,9 @@ One file holds one kind of measurement, chosen by its columns:
   (the first row of each set has these cells empty), as in the relative measurements of Hayes 2002.
 
 Joint columns ``q1_deg`` … (units required), optional ``sample`` (unique names), ``set`` and ``point`` (position
-data with several measured points per pose: the point each row measures) columns and an optional
-per-row ``sigma_<u>`` (standard deviation of each position coordinate). Anything else is an error; nothing is dropped.
+data with several measured points per pose: the point each row measures) columns, an optional
+per-row ``sigma_<u>`` (standard deviation of each position coordinate) and optional approach-direction columns
+``dir1`` … ``dirJ`` (−1, 0 or +1 per joint, empty: by the order rule; for backlash, docs/formats.md). Anything else is an error; nothing is dropped.
 The file layout, the number grammar and the refusals are those of :mod:`kinecal.io._table` (docs/ingestion.md);
 pandas/polars DataFrames and numpy arrays are read the same way, by their column names.
 """
@@ -20,7 +21,7 @@ from __future__ import annotations
 import os
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -36,6 +37,7 @@ __all__ = [
     "read_measurements_csv",
     "read_targets_csv",
     "write_measurements_csv",
+    "approach_directions",
     "KINDS",
 ]
 
@@ -74,6 +76,10 @@ class Measurements:
     point_ids: list[str] | None = None
     """Position data with several measured points per pose (SMRs): the name of the point each row measures (the CSV's
     ``point`` column). Rows with the same joint readings are one pose."""
+    directions: F | None = None
+    """(n, J) explicit approach directions (−1, 0, +1; NaN where not given: the order rule decides), the CSV's
+    ``dir1`` … ``dirJ`` columns; None: every direction by the order rule. The directions a model with backlash uses
+    are :func:`approach_directions` of these, the row order and the sets."""
 
     def __len__(self) -> int:
         return int(self.joints.shape[0])
@@ -152,6 +158,12 @@ class _Plan:
         if any(q is not None for q in self.quat) and not all(q is not None for q in self.quat):
             raise DataError(f"{where}: orientation needs all four columns qw, qx, qy, qz")
         self.tcol = col("target")
+        nj = len(joint_types)
+        dirs = [col(f"dir{j + 1}") for j in range(nj)]
+        if any(d is not None for d in dirs) and not all(d is not None for d in dirs):
+            missing = [f"dir{j + 1}" for j, d in enumerate(dirs) if d is None]
+            raise DataError(f"{where}: incomplete direction columns: missing {', '.join(missing)} (one per joint)")
+        self.dirs: list[int] = [d for d in dirs if d is not None]
         self.sig = unit_cols(["sigma"], _LEN, LENGTH_SCALE)
         self.scol, self.setcol, self.pcol = col("sample"), col("set"), col("point")
         kinds = [
@@ -180,6 +192,8 @@ class _Plan:
             roles[self.scol] = "unique_text"
         for c, _ in self.rel:
             roles[c] = "number_or_blank"
+        for c in self.dirs:
+            roles[c] = "text"
         return roles
 
 
@@ -259,8 +273,55 @@ def read_measurements(
         for r, pid in enumerate(pids):
             if not pid:
                 raise DataError(f"{cols.row_place(r)}: {cols.column(plan.pcol)} is empty")
+    directions = _direction_cells(cols, plan, table.texts, n) if plan.dirs else None
     lines = table.lines.tolist()
-    return Measurements(kind, q, pts, quats, sigma, tnames, samples, sets, cols.source, lines, frame, pids)
+    return Measurements(kind, q, pts, quats, sigma, tnames, samples, sets, cols.source, lines, frame, pids, directions)
+
+
+_DIRECTION = {"-1": -1.0, "0": 0.0, "1": 1.0, "+1": 1.0, "": np.nan}
+
+
+def _direction_cells(cols: Columns, plan: _Plan, texts: Mapping[int, list[str]], n: int) -> F:
+    """The ``dir1`` … ``dirJ`` cells: −1, 0, +1 (or +1 written ``1``), empty for "by the order rule"; anything else
+    is a DataError naming file, line and column."""
+    out = np.empty((n, len(plan.dirs)))
+    for j, c in enumerate(plan.dirs):
+        for r, cell in enumerate(texts[c]):
+            v = _DIRECTION.get(cell.strip())
+            if v is None:
+                raise DataError(
+                    f"{cols.row_place(r)}: {cols.column(c)} must be -1, 0 or +1 (or empty: by the order of the rows), "
+                    f"got {cell!r}"
+                )
+            out[r, j] = v
+    return out
+
+
+def approach_directions(robot: object, m: Measurements) -> F:
+    """The approach direction (−1, 0, +1) of every joint at every row of ``m`` (n, J), by the order rule
+    (docs/formats.md): rows in file order within their set, explicit ``m.directions`` cells overriding it."""
+    from ..robot import Robot  # here: robot imports io
+
+    if not isinstance(robot, Robot):
+        raise DataError("`robot` must be a kinecal.Robot")
+    return robot.approach_directions(m.joints, m.sets, m.directions)
+
+
+def model_directions(robot: object, m: Measurements) -> F | None:
+    """The approach directions a model evaluates ``m`` with: :func:`approach_directions` when the robot has backlash
+    parameters (``jN.b``), else None (nothing depends on them)."""
+    from ..robot import Robot
+
+    if not isinstance(robot, Robot) or not robot.has_backlash:
+        return None
+    return approach_directions(robot, m)
+
+
+def with_resolved_directions(robot: object, m: Measurements) -> Measurements:
+    """``m`` with every approach direction resolved by the order rule (for a robot with backlash): subsets of it
+    (cross-validation folds, a validation split) keep the directions the full sequence of rows gives."""
+    d = model_directions(robot, m)
+    return m if d is None else replace(m, directions=d)
 
 
 def read_measurements_csv(
@@ -325,6 +386,11 @@ def write_measurements_csv(path: str | os.PathLike[str] | None, m: Measurements,
     if m.sigma is not None:
         header.append("sigma_m")
         cols.append(num(m.sigma))
+    if m.directions is not None:
+        d = np.asarray(m.directions, dtype=float)
+        for j in range(d.shape[1]):
+            header.append(f"dir{j + 1}")
+            cols.append(["" if np.isnan(v) else str(int(v)) for v in d[:, j]])
     text = ",".join(header) + "\n" + "".join(",".join(c[r] for c in cols) + "\n" for r in range(n))
     if path is not None:
         write_text_atomic(path, text)

@@ -13,13 +13,17 @@ import numpy as np
 
 from .._convert import to_int
 from ..exceptions import DataError, KinecalError
-from ..io.measurements import Measurements
+from ..io.measurements import Measurements, model_directions, with_resolved_directions
 from ..robot import Robot
 from .validation import kfold
 
-__all__ = ["compare_models", "ModelComparison", "ModelScore", "default_models"]
+__all__ = ["compare_models", "ModelComparison", "ModelScore", "default_models", "candidate_robot", "DEFAULT_HARMONICS"]
 
 Progress = Callable[[int, int], None]
+
+#: The harmonics of the periodic joint errors the default candidates add on every revolute joint (once and twice
+#: per joint turn: an eccentric gear or encoder disc, and an elliptic one), parameters ``jN.h1s/c``, ``jN.h2s/c``.
+DEFAULT_HARMONICS = (1, 2)
 
 #: The candidate terms beyond the geometric model, in the order they are added, with the parameter patterns that
 #: select them. A term is offered only if the robot has parameters it matches.
@@ -127,11 +131,29 @@ class ModelComparison:
         }
 
 
+def candidate_robot(robot: Robot) -> Robot:
+    """``robot`` with the terms the default candidates need (fixed at their nominal values, so that nothing changes
+    until a candidate frees them): backlash ``jN.b`` on every moving joint and periodic errors of
+    :data:`DEFAULT_HARMONICS` on every revolute joint, unless the robot has such terms already."""
+    if not isinstance(robot, Robot):
+        raise DataError("`robot` must be a kinecal.Robot")
+    r = robot
+    names = r.parameter_names
+    if not r.has_backlash:
+        r = r.with_backlash()
+    if not any(_match("j*.h*", n) for n in names) and "revolute" in r.joint_types:
+        r = r.with_periodic_errors(DEFAULT_HARMONICS)
+    return r
+
+
 def default_models(robot: Robot, data: Measurements | None = None) -> dict[str, list[str]]:
     """The geometric model (the robot's identify set) and, cumulatively, each of compliance, backlash and periodic
-    terms that the robot has parameters for. With ``data``, a term's parameters that cannot affect these
+    terms: compliance where the robot has masses, backlash on every moving joint and periodic errors of
+    :data:`DEFAULT_HARMONICS` on every revolute joint (added by :func:`candidate_robot` where the robot has none;
+    :func:`compare_models` calibrates that robot). With ``data``, a term's parameters that cannot affect these
     measurements at all (an identically zero Jacobian column, e.g. the compliance of a joint whose axis is parallel to
-    gravity) are left out."""
+    gravity, or the backlash of a joint that never moved) are left out."""
+    robot = candidate_robot(robot)
     base = list(robot.identify)
     out = {"geometric": base}
     names = robot.parameter_names
@@ -140,7 +162,7 @@ def default_models(robot: Robot, data: Measurements | None = None) -> dict[str, 
     for term, patterns in TERMS:
         extra = [n for n in names if any(_match(p, n) for p in patterns) and n not in current]
         if extra and data is not None and data.kind in ("position", "pose"):
-            jac = robot.identification_jacobian(data.joints, extra)
+            jac = robot.identification_jacobian(data.joints, extra, directions=model_directions(robot, data))
             norms = np.linalg.norm(jac, axis=0)
             extra = [n for n, v in zip(extra, norms, strict=True) if v > 1e-12 * max(float(norms.max()), 1e-300)]
         if extra:
@@ -164,7 +186,9 @@ def compare_models(
     """Compare candidate error models on ``data`` by ``k``-fold cross-validation (the same folds for all).
 
     ``models``: ``{name: parameter names or patterns}``; default :func:`default_models` (geometric, then adding
-    compliance, backlash and periodic terms where the robot has them). Each candidate is calibrated ``k`` times on
+    compliance where the robot has masses, backlash and periodic terms). The candidates are calibrated on
+    :func:`candidate_robot` of ``robot`` (its backlash and periodic terms fixed at zero unless freed), with the
+    approach directions of the whole data set (the order rule, docs/formats.md). Each candidate is calibrated ``k`` times on
     the data without one fold and tested on that fold; the held-out position errors are pooled. The recommendation
     is the candidate with the fewest parameters whose mean fold error exceeds the best's by less than one standard
     error of the paired fold differences (the one-standard-error rule). ``options`` go to
@@ -175,6 +199,8 @@ def compare_models(
     if "free" in options:
         raise DataError("`free` is set by each candidate model: give the candidates as `models`")
     kk = to_int(k, "k")
+    robot = candidate_robot(robot)
+    data = with_resolved_directions(robot, data)
     cands = default_models(robot, data) if models is None else {str(n): _patterns(p, n) for n, p in models.items()}
     if not cands:
         raise DataError("`models` is empty: give at least one candidate")

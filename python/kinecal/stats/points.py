@@ -9,7 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..exceptions import DataError
-from ..io.measurements import Measurements
+from ..io.measurements import Measurements, model_directions
 from ..robot import Robot
 from .errors import ErrorStats, error_stats
 
@@ -101,26 +101,26 @@ def prediction_errors(
             raise DataError(f"`points` lacks the offset of point(s) {', '.join(missing)}")
         off = {p: np.asarray(points[p], dtype=float).reshape(3) for p in names}
         o = np.array([off[p] for p in data.point_ids]).reshape(n, 3)
-        t = robot.fk(data.joints)
+        t = robot.fk(data.joints, directions=model_directions(robot, data))
         pred = np.einsum("nij,nj->ni", t[:, :3, :3], o) + t[:, :3, 3]
         return PointErrors(data.points - pred, data.points.copy(), pred, list(range(n)))
     rows = list(range(n))
     if data.kind == "relative":
         sets = data.sets or [""] * n
         rows = [k for k in range(1, n) if sets[k] == sets[k - 1]]
-        p = robot.positions(data.joints)
+        p = robot.positions(data.joints, directions=model_directions(robot, data))
         pred = p[rows] - p[[k - 1 for k in rows]]
         meas = data.points[rows]
         return PointErrors(meas - pred, meas, pred, rows)
     if data.kind == "pose":
-        t = robot.fk(data.joints)
+        t = robot.fk(data.joints, directions=model_directions(robot, data))
         pred = t[:, :3, 3]
         meas = data.points
         assert data.quaternions is not None
         rm = quaternion_matrices(data.quaternions)
         angles = rotation_angles(rm @ np.transpose(t[:, :3, :3], (0, 2, 1)))
         return PointErrors(meas - pred, meas, pred, rows, angles)
-    pred = robot.positions(data.joints)
+    pred = robot.positions(data.joints, directions=model_directions(robot, data))
     meas = data.points.copy()
     if data.kind == "target" and targets is not None and data.targets is not None:
         for r, name in enumerate(data.targets):

@@ -13,7 +13,7 @@ import numpy.typing as npt
 
 from .._convert import to_float, to_int
 from ..exceptions import DataError
-from ..io.measurements import Measurements
+from ..io.measurements import Measurements, with_resolved_directions
 from ..robot import Robot
 from .errors import ErrorStats, Improvement, error_stats, improvement
 from .points import PointErrors, prediction_errors
@@ -52,6 +52,7 @@ def subset(data: Measurements, rows: Sequence[int]) -> Measurements:
         samples=pick(data.samples),
         sets=pick(data.sets),
         point_ids=pick(data.point_ids),
+        directions=None if data.directions is None else data.directions[idx],
         lines=[data.lines[r] for r in idx] if len(data.lines) == len(data) else [],
     )
 
@@ -211,6 +212,8 @@ def _cross(
     options: dict[str, Any],
     progress: Progress | None,
 ) -> CrossValidation:
+    # backlash: the approach directions come from the whole sequence of rows, not from a fold's
+    data = with_resolved_directions(robot, data)
     out: list[Fold] = []
     pooled_b: list[npt.NDArray[np.float64]] = []
     pooled_a: list[npt.NDArray[np.float64]] = []
