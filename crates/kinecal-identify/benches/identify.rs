@@ -9,15 +9,16 @@
 //!
 //! A second group, `identify_kr6_31_compliance`, identifies the 31 parameters of the TriCal thesis (Icli 2020,
 //! Tables 3.4/3.5: the 26 geometric ones and the joint compliances c2–c6) on `kuka_kr6_r700_sixx_trical31`, truth =
-//! nominal + N(0, 0.1 mm / 0.1 mrad) on the geometry and Icli's Table 5.1 compliances: the joint-error layer's path.
+//! nominal + N(0, 0.1 mm / 0.1 mrad) on the geometry and Icli's Table 5.1 compliances, 6 kg payload: the joint-error
+//! layer's path, with one measured point per pose (`1pt/n`) and with three SMRs per pose (`3pt/n`, 3n measurements).
 //!
 //! `cargo bench -p kinecal-identify`
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use kinecal_identify::measure::PositionModel;
-use kinecal_identify::{identify, Options, Unit};
-use kinecal_kinematics::eval::{positions_batch, Program, Span};
+use kinecal_identify::measure::{PointsModel, PositionModel};
+use kinecal_identify::{identify, Model, Options, Unit};
+use kinecal_kinematics::eval::{fk_batch, positions_batch, Program, Span};
 use kinecal_kinematics::{builtin, FramePose, Robot};
 use std::hint::black_box;
 
@@ -101,8 +102,15 @@ fn problem(n: usize) -> PositionModel {
     model
 }
 
-/// The 31-parameter TriCal problem (geometry + compliance) with `n` poses.
-fn compliance_problem(n: usize) -> PositionModel {
+/// The SMRs of the three-points problem, in the TCP frame of `kuka_kr6_r700_sixx_trical31` (m): the TCP itself and
+/// two reflectors 45–60 mm from it on the same tool.
+const SMR_OFFSETS: [f64; 9] = [
+    0.0, 0.0, 0.0, -0.0443, -0.0138, 0.0174, 0.0107, -0.0738, 0.0374,
+];
+
+/// The 31-parameter TriCal problem (geometry + compliance, 6 kg payload) with `n` poses and `points` (1 or 3)
+/// measured points per pose, pose-major: a [`PositionModel`] for one point, a [`PointsModel`] for three.
+fn compliance_problem(n: usize, points: usize) -> Box<dyn Model + Send + Sync> {
     let nominal = builtin::load("kuka_kr6_r700_sixx_trical31").unwrap();
     let mut rng = Rng(7 + n as u64);
     let mut v = nominal.values();
@@ -131,16 +139,52 @@ fn compliance_problem(n: usize) -> PositionModel {
     let mut qe = vec![0.0; q.len()];
     kinecal_kinematics::eval::effective_joints(&nominal, &v, &q, &mut qe).unwrap();
     let prog = Program::with_values(&nominal, &v, Span::default(), &[]).unwrap();
-    let mut p = vec![0.0; 3 * n];
-    positions_batch(&prog, &qe, &mut p).unwrap();
-    for x in p.iter_mut() {
-        *x += 10e-6 * rng.normal();
+    let mut f = vec![0.0; 16 * n];
+    fk_batch(&prog, &qe, &mut f).unwrap();
+    let (mut config, mut point, mut p) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..n {
+        let t = &f[16 * i..16 * i + 16];
+        for s in 0..points {
+            let o = &SMR_OFFSETS[3 * s..3 * s + 3];
+            for r in 0..3 {
+                let x = t[4 * r] * o[0] + t[4 * r + 1] * o[1] + t[4 * r + 2] * o[2] + t[4 * r + 3];
+                p.push(x + 10e-6 * rng.normal());
+            }
+            config.push(i);
+            point.push(s);
+        }
     }
-    let model = PositionModel::new(&nominal, &q, &p).unwrap();
-    let res = identify(&model, &Options::default()).unwrap();
+    let model: Box<dyn Model + Send + Sync> = if points == 1 {
+        Box::new(PositionModel::new(&nominal, &q, &p).unwrap())
+    } else {
+        let names: Vec<String> = (0..points).map(|s| format!("smr{}", s + 1)).collect();
+        Box::new(
+            PointsModel::new(
+                &nominal,
+                &q,
+                &config,
+                &point,
+                &p,
+                &SMR_OFFSETS[..3 * points],
+                &names,
+            )
+            .unwrap(),
+        )
+    };
+    let res = identify(&*model, &Options::default()).unwrap();
     assert!(res.fully_identified, "{:#?}", res.after);
+    for (name, _) in [("j5.c", 0), ("j6.c", 0)] {
+        let k = nominal.param_index(name).unwrap();
+        let s = res.parameters[k].std_error.unwrap();
+        assert!(
+            (res.x[k] - v[k]).abs() < 5.0 * s,
+            "{name}: {} vs {} ± {s}",
+            res.x[k],
+            v[k]
+        );
+    }
     eprintln!(
-        "31 parameters, n = {n}: {} iterations, RMS {:.2} µm → {:.2} µm",
+        "31 parameters, n = {n}, {points} point(s) per pose: {} iterations, RMS {:.2} µm → {:.2} µm",
         res.iterations,
         res.residuals_before.position.unwrap().rms * 1e6,
         res.residuals_after.position.unwrap().rms * 1e6
@@ -163,16 +207,109 @@ fn bench(c: &mut Criterion) {
     g.finish();
     let mut g = c.benchmark_group("identify_kr6_31_compliance");
     for n in [80usize, 10_000] {
-        let model = compliance_problem(n);
-        let opts = Options::default();
-        if n > 1000 {
-            g.sample_size(10);
+        for points in [1usize, 3] {
+            let model = compliance_problem(n, points);
+            let opts = Options::default();
+            g.sample_size(if n > 1000 { 10 } else { 100 });
+            g.bench_with_input(
+                BenchmarkId::new(format!("{points}pt"), n),
+                &model,
+                |b, m| b.iter(|| identify(black_box(&**m), &opts).unwrap()),
+            );
         }
-        g.bench_with_input(BenchmarkId::from_parameter(n), &model, |b, m| {
-            b.iter(|| identify(black_box(m), &opts).unwrap())
+    }
+    g.finish();
+    // What one identification is made of: its evaluations (counted) and what each costs, on both the chunked
+    // path and the dense stacked Jacobian it replaced.
+    let mut g = c.benchmark_group("identify_kr6_31_parts");
+    for n in [80usize, 10_000] {
+        let model = compliance_problem(n, 3);
+        let counting = Counting(&*model, Default::default(), Default::default());
+        identify(&counting, &Options::default()).unwrap();
+        eprintln!(
+            "n = {n}, 3 points: one identification = {} residual and {} normal-equation evaluations",
+            counting.1.get(),
+            counting.2.get()
+        );
+        let x: Vec<f64> = model.parameters().iter().map(|p| p.value).collect();
+        let free: Vec<usize> = (0..x.len())
+            .filter(|&k| model.parameters()[k].identify)
+            .collect();
+        let m = model.n_residuals();
+        let mut r = vec![0.0; m];
+        let mut gram = faer::Mat::<f64>::zeros(free.len() + 1, free.len() + 1);
+        g.sample_size(if n > 1000 { 10 } else { 100 });
+        g.bench_function(BenchmarkId::new("residuals", n), |b| {
+            b.iter(|| model.residuals(black_box(&x), &mut r).unwrap())
+        });
+        g.bench_function(BenchmarkId::new("normal_equations", n), |b| {
+            b.iter(|| {
+                model
+                    .normal_equations(black_box(&x), &free, None, &mut r, gram.as_mut())
+                    .unwrap()
+            })
+        });
+        g.bench_function(BenchmarkId::new("dense_normal_equations", n), |b| {
+            b.iter(|| {
+                kinecal_identify::model::dense_normal_equations(
+                    &*model,
+                    black_box(&x),
+                    &free,
+                    None,
+                    &mut r,
+                    gram.as_mut(),
+                )
+                .unwrap()
+            })
         });
     }
     g.finish();
+}
+
+/// A model that counts its evaluations (residuals, normal equations).
+struct Counting<'a>(
+    &'a (dyn Model + Send + Sync),
+    std::cell::Cell<usize>,
+    std::cell::Cell<usize>,
+);
+
+impl Model for Counting<'_> {
+    fn parameters(&self) -> &[kinecal_identify::Parameter] {
+        self.0.parameters()
+    }
+    fn n_residuals(&self) -> usize {
+        self.0.n_residuals()
+    }
+    fn blocks(&self) -> &[kinecal_identify::BlockKind] {
+        self.0.blocks()
+    }
+    fn sigmas(&self) -> Option<&[f64]> {
+        self.0.sigmas()
+    }
+    fn residuals(&self, x: &[f64], r: &mut [f64]) -> kinecal_identify::Result<()> {
+        self.1.set(self.1.get() + 1);
+        self.0.residuals(x, r)
+    }
+    fn jacobian(
+        &self,
+        x: &[f64],
+        free: &[usize],
+        r: &mut [f64],
+        jac: faer::MatMut<'_, f64>,
+    ) -> kinecal_identify::Result<()> {
+        self.0.jacobian(x, free, r, jac)
+    }
+    fn normal_equations(
+        &self,
+        x: &[f64],
+        free: &[usize],
+        w: Option<&[f64]>,
+        r: &mut [f64],
+        gram: faer::MatMut<'_, f64>,
+    ) -> kinecal_identify::Result<()> {
+        self.2.set(self.2.get() + 1);
+        self.0.normal_equations(x, free, w, r, gram)
+    }
 }
 
 criterion_group!(benches, bench);

@@ -16,6 +16,7 @@
 
 mod base;
 mod chain;
+mod chunks;
 mod displacement;
 mod fixed_point;
 mod gram;

@@ -7,9 +7,10 @@
 
 use super::base::{model_accessors, serial_model_methods, Base};
 use super::chain::Chain;
+use super::chunks::Configs;
 use crate::alloc;
 use crate::error::{check_finite, data, data_at, shape, Result};
-use crate::model::{check_call, BlockKind, Model};
+use crate::model::{check_call, check_free, check_gram_call, BlockKind, Model};
 use faer::MatMut;
 use kinecal_kinematics::{JacobianKind, Parameter, Robot, Unit};
 
@@ -160,9 +161,22 @@ impl Model for PointsModel {
 
     fn residuals(&self, x: &[f64], r: &mut [f64]) -> Result<()> {
         check_call(self, x, r, None)?;
-        let poses = self.base.chain.frames(x)?;
-        self.predict(&poses, x, r);
-        Ok(())
+        let np = self.base.chain.np;
+        let (point, measured) = (&self.point, &self.measured);
+        self.base.chain.chunked_residuals(
+            x,
+            Configs::Of(&self.config),
+            true,
+            |k, f, out| {
+                let o = &x[np + 3 * point[k]..np + 3 * point[k] + 3];
+                for i in 0..3 {
+                    let v =
+                        f[4 * i] * o[0] + f[4 * i + 1] * o[1] + f[4 * i + 2] * o[2] + f[4 * i + 3];
+                    out[i] = measured[3 * k + i] - v;
+                }
+            },
+            r,
+        )
     }
 
     fn jacobian(
@@ -208,5 +222,64 @@ impl Model for PointsModel {
             }
         }
         Ok(())
+    }
+
+    fn normal_equations(
+        &self,
+        x: &[f64],
+        free: &[usize],
+        row_weights: Option<&[f64]>,
+        r: &mut [f64],
+        gram: MatMut<'_, f64>,
+    ) -> Result<()> {
+        check_call(self, x, r, None)?;
+        check_free(free, self.base.params.len())?;
+        check_gram_call(self.base.rows(), free.len(), row_weights, &gram)?;
+        let chain = &self.base.chain;
+        let np = chain.np;
+        let split = chain.split_free(free);
+        let (mc, k) = (split.robot.len(), free.len());
+        let (point, measured) = (&self.point, &self.measured);
+        // The end frame's pose Jacobian once per configuration (a run of measurements at one pose), each point's
+        // rows from it as in `jacobian`.
+        chain.chunked_normal_equations(
+            x,
+            &split.robot,
+            k,
+            JacobianKind::Pose,
+            Configs::Of(&self.config),
+            |kk, blk, f, out| {
+                let p = point[kk];
+                let o = &x[np + 3 * p..np + 3 * p + 3];
+                let d: [f64; 3] = std::array::from_fn(|i| {
+                    f[4 * i] * o[0] + f[4 * i + 1] * o[1] + f[4 * i + 2] * o[2]
+                });
+                for (col, &at) in split.robot_at.iter().enumerate() {
+                    let w = [blk[3 * mc + col], blk[4 * mc + col], blk[5 * mc + col]];
+                    let cross = [
+                        w[1] * d[2] - w[2] * d[1],
+                        w[2] * d[0] - w[0] * d[2],
+                        w[0] * d[1] - w[1] * d[0],
+                    ];
+                    for i in 0..3 {
+                        out.set(i, at, blk[i * mc + col] + cross[i]);
+                    }
+                }
+                for &(q, at) in &split.extra {
+                    let (pp, axis) = ((q - np) / 3, (q - np) % 3);
+                    if pp == p {
+                        for i in 0..3 {
+                            out.set(i, at, f[4 * i + axis]);
+                        }
+                    }
+                }
+                for i in 0..3 {
+                    out.set(i, k, measured[3 * kk + i] - (d[i] + f[4 * i + 3]));
+                }
+            },
+            row_weights,
+            r,
+            gram,
+        )
     }
 }

@@ -3,6 +3,7 @@
 use super::base::{model_accessors, serial_model_methods, Base};
 use super::chain::{put, tcp, Chain};
 use super::check_points;
+use super::chunks::Configs;
 use crate::error::Result;
 use crate::model::{check_call, check_free, check_gram_call, BlockKind, Model};
 use faer::reborrow::ReborrowMut;
@@ -52,11 +53,18 @@ impl Model for PositionModel {
 
     fn residuals(&self, x: &[f64], r: &mut [f64]) -> Result<()> {
         check_call(self, x, r, None)?;
-        let p = self.base.chain.positions(x)?;
-        for ((ri, m), pi) in r.iter_mut().zip(&self.measured).zip(&p) {
-            *ri = m - pi;
-        }
-        Ok(())
+        let meas = &self.measured;
+        self.base.chain.chunked_residuals(
+            x,
+            Configs::Identity,
+            false,
+            |k, p, out| {
+                for d in 0..3 {
+                    out[d] = meas[3 * k + d] - p[d];
+                }
+            },
+            r,
+        )
     }
 
     fn jacobian(
@@ -94,10 +102,29 @@ impl Model for PositionModel {
         check_call(self, x, r, None)?;
         check_free(free, self.base.params.len())?;
         check_gram_call(self.base.rows(), free.len(), row_weights, &gram)?;
-        if !self.base.chain.fused(x, free) {
-            return crate::model::dense_normal_equations(self, x, free, row_weights, r, gram);
-        }
         let meas = &self.measured;
+        if !self.base.chain.fused(x, free) {
+            // Joint-error terms (compliance): the joint-error Jacobian, chunk by chunk.
+            let k = free.len();
+            return self.base.chain.chunked_normal_equations(
+                x,
+                free,
+                k,
+                JacobianKind::Position,
+                Configs::Identity,
+                |i, jac, pose, out| {
+                    for d in 0..3 {
+                        for c in 0..k {
+                            out.set(d, c, jac[d * k + c]);
+                        }
+                        out.set(d, k, meas[3 * i + d] - pose[4 * d + 3]);
+                    }
+                },
+                row_weights,
+                r,
+                gram,
+            );
+        }
         self.base.chain.position_normal_equations(
             x,
             free,

@@ -2,6 +2,7 @@
 
 use super::base::{model_accessors, serial_model_methods, Base};
 use super::chain::{put, tcp, Chain};
+use super::chunks::Configs;
 use crate::error::{check_finite, data, data_at, shape, Result};
 use crate::model::{check_call, check_free, check_gram_call, BlockKind, Model};
 use faer::reborrow::ReborrowMut;
@@ -139,14 +140,19 @@ impl Model for TargetModel {
 
     fn residuals(&self, x: &[f64], r: &mut [f64]) -> Result<()> {
         check_call(self, x, r, None)?;
-        let p = self.base.chain.positions(x)?;
         let np = self.base.chain.np;
-        for (i, &t) in self.targets.iter().enumerate() {
-            for c in 0..3 {
-                r[3 * i + c] = x[np + 3 * t + c] - p[3 * i + c];
-            }
-        }
-        Ok(())
+        let targets = &self.targets;
+        self.base.chain.chunked_residuals(
+            x,
+            Configs::Identity,
+            false,
+            |i, p, out| {
+                for c in 0..3 {
+                    out[c] = x[np + 3 * targets[i] + c] - p[c];
+                }
+            },
+            r,
+        )
     }
 
     fn jacobian(
@@ -193,12 +199,40 @@ impl Model for TargetModel {
         check_call(self, x, r, None)?;
         check_free(free, self.base.params.len())?;
         check_gram_call(self.base.rows(), free.len(), row_weights, &gram)?;
-        let np = self.base.chain.np;
-        if free.iter().any(|&k| k >= np) || !self.base.chain.fused(x, free) {
-            // Unknown target coordinates are free: the generic path (their columns are sparse).
-            return crate::model::dense_normal_equations(self, x, free, row_weights, r, gram);
-        }
+        let chain = &self.base.chain;
+        let np = chain.np;
         let targets = &self.targets;
+        if free.iter().any(|&k| k >= np) || !chain.fused(x, free) {
+            // Joint-error terms or unknown target coordinates: the joint-error Jacobian chunk by chunk, and the
+            // target columns (−1 on the coordinate of the configuration's target).
+            let split = chain.split_free(free);
+            let (mc, k) = (split.robot.len(), free.len());
+            return chain.chunked_normal_equations(
+                x,
+                &split.robot,
+                k,
+                JacobianKind::Position,
+                Configs::Identity,
+                |i, jac, pose, out| {
+                    let t = targets[i];
+                    for d in 0..3 {
+                        for (col, &at) in split.robot_at.iter().enumerate() {
+                            out.set(d, at, jac[d * mc + col]);
+                        }
+                        out.set(d, k, x[np + 3 * t + d] - pose[4 * d + 3]);
+                    }
+                    for &(q, at) in &split.extra {
+                        let (tq, axis) = ((q - np) / 3, (q - np) % 3);
+                        if tq == t {
+                            out.set(axis, at, -1.0);
+                        }
+                    }
+                },
+                row_weights,
+                r,
+                gram,
+            );
+        }
         self.base.chain.position_normal_equations(
             x,
             free,

@@ -1,0 +1,304 @@
+//! Chunked evaluation of the serial measurement models through the joint-error layer: residuals, and the fused
+//! normal equations `[W J | W r]ᵀ[W J | W r]` of models whose Jacobian comes from
+//! [`joint_error_jacobian_batch`] (joint compliance, and models with several measured points per pose).
+//!
+//! Measurements (3 residual rows each) are taken in chunks of [`CHUNK`] consecutive measurements; a chunk evaluates
+//! the chain once for every run of consecutive measurements at the same configuration (the several points of a pose
+//! measured one after the other), through the batch kernels on that chunk's joint rows only, and the model turns the
+//! chunk's end-frame Jacobian into its rows of `[J | r]`, which are weighted and multiplied into the Gram matrix
+//! while they are in cache. `J` is never stored, and no temporary grows with the number of measurements. Tasks of
+//! [`TASK_CHUNKS`] chunks run in parallel (rayon) and are summed in a fixed order, so the result does not depend on
+//! the number of threads.
+
+use super::chain::Chain;
+use crate::error::Result;
+use faer::{Accum, Mat, MatMut, Par};
+use kinecal_kinematics::eval::{
+    effective_joints, fk_batch, joint_error_jacobian_batch, positions_batch,
+};
+use kinecal_kinematics::JacobianKind;
+use rayon::prelude::*;
+use std::cell::RefCell;
+
+/// Measurements per chunk: the chunk's `[W J | W r]` (384 × 32 for 31 columns, 98 kB) and the kernel's output stay
+/// in L2 between being written and being multiplied.
+const CHUNK: usize = 128;
+/// Chunks per parallel task (fixed partition, summed in order).
+const TASK_CHUNKS: usize = 8;
+
+/// The configuration of each measurement: measurement `k` at configuration `k`, or at `config[k]`.
+#[derive(Clone, Copy)]
+pub(crate) enum Configs<'a> {
+    /// One measurement per configuration, in order.
+    Identity,
+    /// The configuration index of each measurement.
+    Of(&'a [usize]),
+}
+
+impl Configs<'_> {
+    #[inline]
+    fn of(&self, k: usize) -> usize {
+        match self {
+            Configs::Identity => k,
+            Configs::Of(c) => c[k],
+        }
+    }
+}
+
+/// Per-thread scratch space of one chunk (reused between calls; every part is written before it is read).
+#[derive(Default)]
+struct Scratch {
+    /// `[J | r]` of the chunk, column-major, leading dimension `3·CHUNK`.
+    a: Vec<f64>,
+    /// The kernel's Jacobian, row-major `(rows · configurations) × robot columns`.
+    jac: Vec<f64>,
+    /// End frames (row-major 4 × 4) or positions of the chunk's configurations.
+    poses: Vec<f64>,
+    /// The chunk's joint rows (gathered) and their effective values.
+    q: Vec<f64>,
+    qe: Vec<f64>,
+    /// Local configuration of each measurement of the chunk.
+    local: Vec<usize>,
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
+/// Run `f` with this thread's scratch space.
+fn with_scratch<T>(f: impl FnOnce(&mut Scratch) -> T) -> T {
+    let mut s = SCRATCH.with(|b| std::mem::take(&mut *b.borrow_mut()));
+    let out = f(&mut s);
+    SCRATCH.with(|b| *b.borrow_mut() = s);
+    out
+}
+
+/// What a model writes for one measurement: its 3 rows of `[J | r]`.
+pub(crate) struct RowsOut<'a> {
+    a: &'a mut [f64],
+    ld: usize,
+    row0: usize,
+}
+
+impl RowsOut<'_> {
+    /// Set row `d` (0..3) of column `c` (`c = k` is the residual column).
+    #[inline]
+    pub fn set(&mut self, d: usize, c: usize, v: f64) {
+        self.a[c * self.ld + self.row0 + d] = v;
+    }
+}
+
+/// The runs of equal configurations among measurements `k0..k1`: gathers their joint rows into `s.q` (unless
+/// `Identity`) and the local configuration of each measurement into `s.local`. Returns the joint rows to evaluate.
+fn gather<'q>(
+    chain: &'q Chain,
+    configs: Configs<'_>,
+    k0: usize,
+    k1: usize,
+    s: &'q mut Scratch,
+) -> &'q [f64] {
+    let nj = chain.robot.n_joints();
+    s.local.clear();
+    if let Configs::Identity = configs {
+        s.local.extend(0..k1 - k0);
+        return &chain.joints[k0 * nj..k1 * nj];
+    }
+    s.q.clear();
+    let mut last = usize::MAX;
+    for k in k0..k1 {
+        let c = configs.of(k);
+        if c != last {
+            s.q.extend_from_slice(&chain.joints[c * nj..(c + 1) * nj]);
+            last = c;
+        }
+        s.local.push(s.q.len() / nj - 1);
+    }
+    &s.q
+}
+
+impl Chain {
+    /// Residuals of a model with 3 rows per measurement, chunk by chunk (in parallel for large problems):
+    /// `row(k, p, out)` writes the 3 residuals of measurement `k` from its end frame `p` (row-major 4 × 4 when
+    /// `frames`, else the TCP position) into `out`.
+    pub(crate) fn chunked_residuals(
+        &self,
+        x: &[f64],
+        configs: Configs<'_>,
+        frames: bool,
+        row: impl Fn(usize, &[f64], &mut [f64]) + Sync,
+        r: &mut [f64],
+    ) -> Result<()> {
+        let prog = self.program(x, &[])?;
+        let values = self.robot_values(x)?;
+        let active = self.robot.joint_errors_active(values, &[]);
+        let per = if frames { 16 } else { 3 };
+        let task_len = CHUNK * TASK_CHUNKS;
+        let task = |t: usize, rt: &mut [f64]| -> Result<()> {
+            with_scratch(|s| {
+                let k0t = t * task_len;
+                let mt = rt.len() / 3;
+                let mut c0 = 0;
+                while c0 < mt {
+                    let (k0, k1) = (k0t + c0, k0t + (c0 + CHUNK).min(mt));
+                    let mut s2 = std::mem::take(&mut s.qe);
+                    let mut poses = std::mem::take(&mut s.poses);
+                    let q = gather(self, configs, k0, k1, s);
+                    let q = if active {
+                        s2.resize(q.len(), 0.0);
+                        effective_joints(&self.robot, values, q, &mut s2)?;
+                        &s2[..]
+                    } else {
+                        q
+                    };
+                    let nl = q.len() / self.robot.n_joints().max(1);
+                    poses.resize(per * nl, 0.0);
+                    if frames {
+                        fk_batch(&prog, q, &mut poses)?;
+                    } else {
+                        positions_batch(&prog, q, &mut poses)?;
+                    }
+                    for k in k0..k1 {
+                        let l = s.local[k - k0];
+                        let o = 3 * (k - k0t);
+                        row(k, &poses[per * l..per * (l + 1)], &mut rt[o..o + 3]);
+                    }
+                    s.qe = s2;
+                    s.poses = poses;
+                    c0 += CHUNK;
+                }
+                Ok(())
+            })
+        };
+        if r.len() <= 3 * task_len {
+            return task(0, r);
+        }
+        r.par_chunks_mut(3 * task_len)
+            .enumerate()
+            .map(|(t, rt)| task(t, rt))
+            .collect::<Result<Vec<()>>>()?;
+        Ok(())
+    }
+
+    /// Fused normal equations of a model with 3 rows per measurement whose rows come from the joint-error
+    /// Jacobian of kind `kind` of the robot columns `robot_cols` (robot parameter indices): `row(k, jac, pose,
+    /// out)` writes measurement `k`'s 3 rows of `[J | r]` (the non-zeros of its `k_cols + 1` columns, the last the
+    /// residual) from its
+    /// configuration's Jacobian rows (`kind.rows() × robot_cols.len()`, row-major) and end frame (row-major 4 × 4).
+    /// Rows are weighted by `row_weights`, residuals written to `r`, `[WJ | Wr]ᵀ[WJ | Wr]` to `gram`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn chunked_normal_equations(
+        &self,
+        x: &[f64],
+        robot_cols: &[usize],
+        k_cols: usize,
+        kind: JacobianKind,
+        configs: Configs<'_>,
+        row: impl Fn(usize, &[f64], &[f64], &mut RowsOut<'_>) + Sync,
+        row_weights: Option<&[f64]>,
+        r: &mut [f64],
+        mut gram: MatMut<'_, f64>,
+    ) -> Result<()> {
+        let prog = self.program(x, robot_cols)?;
+        let values = self.robot_values(x)?;
+        let mc = robot_cols.len();
+        let rows = kind.rows();
+        let k = k_cols;
+        let ld = 3 * CHUNK;
+        let task_len = CHUNK * TASK_CHUNKS;
+        let task = |t: usize, rt: &mut [f64]| -> Result<Mat<f64>> {
+            let mut g = Mat::<f64>::zeros(k + 1, k + 1);
+            with_scratch(|s| -> Result<()> {
+                let k0t = t * task_len;
+                let mt = rt.len() / 3;
+                let mut a = std::mem::take(&mut s.a);
+                let mut jac = std::mem::take(&mut s.jac);
+                let mut poses = std::mem::take(&mut s.poses);
+                a.resize(ld * (k + 1), 0.0);
+                let mut c0 = 0;
+                while c0 < mt {
+                    let (k0, k1) = (k0t + c0, k0t + (c0 + CHUNK).min(mt));
+                    let nrows = 3 * (k1 - k0);
+                    let q = gather(self, configs, k0, k1, s);
+                    let nl = q.len() / self.robot.n_joints().max(1);
+                    jac.resize(rows * nl * mc, 0.0);
+                    poses.resize(16 * nl, 0.0);
+                    joint_error_jacobian_batch(
+                        &prog,
+                        &self.robot,
+                        values,
+                        robot_cols,
+                        q,
+                        kind,
+                        &mut jac,
+                        Some(&mut poses),
+                    )?;
+                    for col in a.chunks_exact_mut(ld) {
+                        col[..nrows].fill(0.0);
+                    }
+                    for kk in k0..k1 {
+                        let l = s.local[kk - k0];
+                        let mut out = RowsOut {
+                            a: &mut a,
+                            ld,
+                            row0: 3 * (kk - k0),
+                        };
+                        row(
+                            kk,
+                            &jac[rows * mc * l..rows * mc * (l + 1)],
+                            &poses[16 * l..16 * (l + 1)],
+                            &mut out,
+                        );
+                    }
+                    let o = 3 * c0;
+                    rt[o..o + nrows].copy_from_slice(&a[k * ld..k * ld + nrows]);
+                    if let Some(w) = row_weights {
+                        let wt = &w[3 * k0..3 * k1];
+                        for col in a.chunks_exact_mut(ld) {
+                            for (v, wi) in col[..nrows].iter_mut().zip(wt) {
+                                *v *= wi;
+                            }
+                        }
+                    }
+                    let av = faer::MatRef::from_column_major_slice_with_stride(
+                        &a[..(k * ld + nrows)],
+                        nrows,
+                        k + 1,
+                        ld,
+                    );
+                    faer::linalg::matmul::matmul(
+                        g.as_mut(),
+                        Accum::Add,
+                        av.transpose(),
+                        av,
+                        1.0,
+                        Par::Seq,
+                    );
+                    c0 += CHUNK;
+                }
+                s.a = a;
+                s.jac = jac;
+                s.poses = poses;
+                Ok(())
+            })?;
+            Ok(g)
+        };
+        let parts: Vec<Result<Mat<f64>>> = if r.len() <= 3 * task_len {
+            vec![task(0, r)]
+        } else {
+            r.par_chunks_mut(3 * task_len)
+                .enumerate()
+                .map(|(t, rt)| task(t, rt))
+                .collect()
+        };
+        gram.fill(0.0);
+        for p in parts {
+            let p = p?;
+            for j in 0..=k {
+                for i in 0..=k {
+                    gram[(i, j)] += p[(i, j)];
+                }
+            }
+        }
+        Ok(())
+    }
+}
