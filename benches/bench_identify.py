@@ -27,6 +27,12 @@ starting from nominal.
   over FIGAROH's per-sample Pinocchio FK) and, separately, the whole pipeline (URDF, YAML and CSV loading,
   ``initialize`` = structural parameter selection, ``solve`` = fit, evaluation and quality report).
 
+A second problem (``compliance_model.py``): the 31 parameters of the TriCal thesis with joint compliance under
+gravity (26 geometric + c2..c6, ``kuka_kr6_r700_sixx_trical31``, 6 kg payload), three SMRs measured in every pose,
+kinecal ``calibrate`` against SciPy ``least_squares`` with an analytic numpy Jacobian of the same model (geometry,
+compliance columns and the coupling of the compliances with the geometry through the gravity torques), checked against
+kinecal before timing; both free the same 31 parameters and start from nominal.
+
 Timing: ``time.perf_counter``. kinecal and SciPy: three rounds of one timing block per implementation, alternating
 (so that each sees the machine in several states: its speed drifts from second to second on this VM); a block is one
 warm-up call (first round) and the best of at least 5 (n <= 1000) or 3 calls, more for fast calls up to 0.5 s.
@@ -35,7 +41,8 @@ process. ``OPENBLAS_NUM_THREADS`` defaults to 1 here (set it to override): numpy
 busy-wait and take a core from the other implementations' threads, and these problems are too small for threaded
 BLAS to help SciPy.
 
-Run: ``python benches/bench_identify.py [--n N [N ...]] [--quick] [--no-figaroh]`` (needs ``scipy``; ``pin`` and
+Run: ``python benches/bench_identify.py [--n N [N ...]] [--quick] [--no-figaroh] [--no-compliance]
+[--no-geometric]`` (needs ``scipy``; ``pin`` and
 ``figaroh`` for the FIGAROH rows: ``pip install figaroh``).
 """
 
@@ -584,18 +591,79 @@ def bench_n(n: int, repeats: int, use_figaroh: bool, workdir: str, rows: list[Ro
         rows.append(Row(n, "FIGAROH", None, "n/a", None, f"failed: {type(e).__name__}"))
 
 
+def bench_compliance(n: int, repeats: int, rows: list[Row]) -> None:
+    """The 31-parameter problem with joint compliance and three points per pose (compliance_model.py)."""
+    import compliance_model as cm
+
+    nominal, truth, data, offsets = cm.problem(n)
+    free = list(nominal.select(nominal.identify))
+    units = [nominal.parameter_units[i] for i in free]
+    q = data.joints[:: len(offsets)]
+    p = data.points
+    label = f"{n} poses x {len(offsets)} points"
+    print(f"\n## compliance, {label} (seed {cm.SEED}, noise {cm.NOISE * 1e6:g} um per axis), {len(free)} free")
+    fns: list[Callable[[], Any]] = [lambda: kinecal.calibrate(nominal, data, point_offsets=cm.SMR_OFFSETS)]
+    try:
+        import scipy  # noqa: F401
+
+        have_scipy = True
+    except ImportError:
+        have_scipy = False
+        print("scipy not installed: SciPy rows skipped (pip install scipy)")
+    chain = cm.ComplianceChain(nominal, chain_ops, cm.ROBOT_FILE)
+    v0 = np.asarray(nominal.values, dtype=float)
+    if have_scipy:
+        # at the truth: compliances non-zero, so the torque coupling of every geometric column is exercised
+        print(f"verify numpy vs kinecal at the true model (n = {n}): {cm.verify(chain, truth, q, offsets, free)}")
+        fns += [lambda m=method: cm.scipy_identify(chain, v0, free, q, offsets, p, m) for method in ("lm", "trf")]
+    timings = timed_rounds(fns, repeats)
+    t_kc, res = timings[0]
+    x_kc = np.asarray(res.x)[free]
+    rows.append(Row(n, f"kinecal `calibrate`, compliance, {label}", t_kc, f"{res.nit} it", res.error_after.rms))
+    print(
+        f"kinecal: {res.status}, {res.nit} iterations, RMS {res.error_before.rms * 1e3:.3f} mm -> "
+        f"{res.error_after.rms * 1e6:.4f} um"
+    )
+    if not have_scipy:
+        return
+    for method, (t_sp, sol) in zip(("lm", "trf"), timings[1:], strict=True):
+        dx = sol.x - x_kc
+        lengths = [i for i, u in enumerate(units) if u == "m"]
+        angles = [i for i, u in enumerate(units) if u == "rad"]
+        comp = [i for i, u in enumerate(units) if u not in ("m", "rad")]
+        dl, da = float(np.abs(dx[lengths]).max()), float(np.abs(dx[angles]).max())
+        dc = float((np.abs(dx[comp]) / np.abs(x_kc[comp])).max())
+        rel = float((np.abs(dx) / np.maximum(np.abs(x_kc), 1e-3)).max())
+        ok = (dl < MATCH_LENGTH and da < MATCH_ANGLE or rel < MATCH_REL) and dc < 1e-5
+        print(
+            f"SciPy {method} vs kinecal parameters: max |dx| lengths {dl * 1e9:.1e} nm, angles {da * 1e6:.1e} urad, "
+            f"compliances {dc:.1e} relative ({'match' if ok else 'MISMATCH'}); status {sol.status}"
+        )
+        rows.append(
+            Row(
+                n,
+                f"SciPy `least_squares` {method}, analytic numpy Jacobian, compliance, {label}",
+                t_sp,
+                f"{sol.nfev} fev / {sol.njev} jev",
+                rms_of_residuals(sol.fun),
+                "" if ok else "solution differs from kinecal",
+            )
+        )
+
+
 def print_table(rows: list[Row]) -> None:
     print()
     print("| n | implementation | time (ms) | iterations / evaluations | final RMS residual (um) | time / kinecal |")
     print("|---:|---|---:|---|---:|---:|")
-    base: dict[int, float] = {}
+    base: dict[tuple[int, bool], float] = {}
     for r in rows:
         if r.impl.startswith("kinecal") and r.seconds is not None:
-            base[r.n] = r.seconds
+            base[r.n, "compliance" in r.impl] = r.seconds
     for r in rows:
         t = "n/a" if r.seconds is None else f"{r.seconds * 1e3:,.3g}" if r.seconds < 1 else f"{r.seconds * 1e3:,.0f}"
         rms = "n/a" if r.rms is None else f"{r.rms * 1e6:.4f}"
-        ratio = "n/a" if r.seconds is None or r.n not in base else f"{r.seconds / base[r.n]:,.1f}x"
+        key = (r.n, "compliance" in r.impl)
+        ratio = "n/a" if r.seconds is None or key not in base else f"{r.seconds / base[key]:,.1f}x"
         impl = r.impl + (f" ({r.note})" if r.note else "")
         print(f"| {r.n:,} | {impl} | {t} | {r.work} | {rms} | {ratio} |")
 
@@ -605,17 +673,25 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, nargs="+", default=None, help="measurement counts (default 80 10000)")
     ap.add_argument("--quick", action="store_true", help="n = 80 200, 2 repeats (smoke test)")
     ap.add_argument("--no-figaroh", action="store_true", help="skip the FIGAROH rows")
+    ap.add_argument("--no-compliance", action="store_true", help="skip the joint-compliance rows")
+    ap.add_argument("--no-geometric", action="store_true", help="skip the 26-parameter geometric rows")
     args = ap.parse_args(argv)
     sizes = args.n if args.n is not None else ([80, 200] if args.quick else [80, 10_000])
 
-    print("# bench_identify: KUKA KR6 R700 sixx + tracker target, 26 geometric parameters, simulated positions")
+    print(
+        "# bench_identify: KUKA KR6 R700 sixx + tracker target, 26 geometric parameters, simulated positions; "
+        "31 parameters with joint compliance, three points per pose (compliance_model.py)"
+    )
     for line in machine_lines():
         print(line)
     rows: list[Row] = []
     with tempfile.TemporaryDirectory(prefix="bench_identify_") as workdir:
         for n in sizes:
             repeats = 2 if args.quick else (5 if n <= 1000 else 3)
-            bench_n(n, repeats, not args.no_figaroh, workdir, rows)
+            if not args.no_geometric:
+                bench_n(n, repeats, not args.no_figaroh, workdir, rows)
+            if not args.no_compliance:
+                bench_compliance(n, repeats, rows)
 
     print()
     print(

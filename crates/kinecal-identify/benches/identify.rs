@@ -263,6 +263,64 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    // The joint-error layer's kernel on one chunk (128 configurations, pose Jacobian of the 26 robot columns
+    // and the 5 compliances) against the geometric kernel it wraps, and the effective joints alone.
+    let robot = builtin::load("kuka_kr6_r700_sixx_trical31").unwrap();
+    let mut v = robot.values();
+    for (name, c) in [("j2.c", 3e-5), ("j4.c", -1.5e-4), ("j6.c", -5e-4)] {
+        v[robot.param_index(name).unwrap()] = c;
+    }
+    let cols = robot.identified_indices();
+    let prog = Program::with_values(&robot, &v, Span::default(), &cols).unwrap();
+    let mut rng = Rng(99);
+    let q: Vec<f64> = (0..128)
+        .flat_map(|_| robot.joint_limits().to_vec())
+        .map(|l| {
+            let (lo, hi) = l.unwrap();
+            lo + (hi - lo) * rng.uniform()
+        })
+        .collect();
+    let mut jac = vec![0.0; 6 * 128 * cols.len()];
+    let mut poses = vec![0.0; 16 * 128];
+    let mut qe = vec![0.0; q.len()];
+    g.bench_function("kernel/joint_error_jacobian_batch/128", |b| {
+        b.iter(|| {
+            kinecal_kinematics::eval::joint_error_jacobian_batch(
+                &prog,
+                &robot,
+                &v,
+                &cols,
+                black_box(&q),
+                kinecal_kinematics::JacobianKind::Pose,
+                &mut jac,
+                Some(&mut poses),
+            )
+            .unwrap()
+        })
+    });
+    g.bench_function("kernel/identification_jacobian_batch/128", |b| {
+        b.iter(|| {
+            kinecal_kinematics::eval::identification_jacobian_batch(
+                &prog,
+                black_box(&q),
+                kinecal_kinematics::JacobianKind::Pose,
+                &mut jac,
+                Some(&mut poses),
+            )
+            .unwrap()
+        })
+    });
+    let mut jq = vec![0.0; 6 * 6 * 128];
+    g.bench_function("kernel/joint_jacobian_batch/128", |b| {
+        b.iter(|| {
+            kinecal_kinematics::eval::joint_jacobian_batch(&prog, black_box(&q), &mut jq).unwrap()
+        })
+    });
+    g.bench_function("kernel/effective_joints/128", |b| {
+        b.iter(|| {
+            kinecal_kinematics::eval::effective_joints(&robot, &v, black_box(&q), &mut qe).unwrap()
+        })
+    });
     g.finish();
 }
 

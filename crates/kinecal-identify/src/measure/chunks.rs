@@ -2,13 +2,13 @@
 //! normal equations `[W J | W r]ᵀ[W J | W r]` of models whose Jacobian comes from
 //! [`joint_error_jacobian_batch`] (joint compliance, and models with several measured points per pose).
 //!
-//! Measurements (3 residual rows each) are taken in chunks of [`CHUNK`] consecutive measurements; a chunk evaluates
+//! Measurements (3 residual rows each) are taken in chunks of consecutive measurements; a chunk evaluates
 //! the chain once for every run of consecutive measurements at the same configuration (the several points of a pose
 //! measured one after the other), through the batch kernels on that chunk's joint rows only, and the model turns the
 //! chunk's end-frame Jacobian into its rows of `[J | r]`, which are weighted and multiplied into the Gram matrix
-//! while they are in cache. `J` is never stored, and no temporary grows with the number of measurements. Tasks of
-//! [`TASK_CHUNKS`] chunks run in parallel (rayon) and are summed in a fixed order, so the result does not depend on
-//! the number of threads.
+//! while they are in cache. `J` is never stored, and no temporary grows with the number of measurements. Chunks are
+//! grouped into tasks that run in parallel (rayon) and are summed in a fixed order; the partition depends on the
+//! number of measurements only, so the result does not depend on the number of threads.
 
 use super::chain::Chain;
 use crate::error::Result;
@@ -20,11 +20,19 @@ use kinecal_kinematics::JacobianKind;
 use rayon::prelude::*;
 use std::cell::RefCell;
 
-/// Measurements per chunk: the chunk's `[W J | W r]` (384 × 32 for 31 columns, 98 kB) and the kernel's output stay
-/// in L2 between being written and being multiplied.
+/// Measurements per chunk of the residuals.
 const CHUNK: usize = 128;
-/// Chunks per parallel task (fixed partition, summed in order).
+/// Chunks per parallel task of the residuals.
 const TASK_CHUNKS: usize = 8;
+/// Measurements per chunk of the normal equations. The joint-error kernel costs 4–5 µs per configuration (20 times
+/// the geometric one, `cargo bench -p kinecal-identify --bench identify -- kernel`), so small chunks keep its
+/// per-call cost below 2 % while a problem of 80 poses still splits into tasks for both cores.
+const GRAM_CHUNK: usize = 32;
+/// Chunks per parallel task of the normal equations: 1 up to [`SMALL`] measurements, then 4 (≈ 0.5 ms of work per
+/// task: the per-task Gram matrices stay few).
+const GRAM_TASK_CHUNKS: usize = 4;
+/// Problems up to this many measurements take one chunk per task.
+const SMALL: usize = 1024;
 
 /// The configuration of each measurement: measurement `k` at configuration `k`, or at `config[k]`.
 #[derive(Clone, Copy)]
@@ -48,7 +56,7 @@ impl Configs<'_> {
 /// Per-thread scratch space of one chunk (reused between calls; every part is written before it is read).
 #[derive(Default)]
 struct Scratch {
-    /// `[J | r]` of the chunk, column-major, leading dimension `3·CHUNK`.
+    /// `[J | r]` of the chunk, column-major, leading dimension `3·GRAM_CHUNK`.
     a: Vec<f64>,
     /// The kernel's Jacobian, row-major `(rows · configurations) × robot columns`.
     jac: Vec<f64>,
@@ -140,13 +148,13 @@ impl Chain {
                 let mut c0 = 0;
                 while c0 < mt {
                     let (k0, k1) = (k0t + c0, k0t + (c0 + CHUNK).min(mt));
-                    let mut s2 = std::mem::take(&mut s.qe);
+                    let mut qe = std::mem::take(&mut s.qe);
                     let mut poses = std::mem::take(&mut s.poses);
                     let q = gather(self, configs, k0, k1, s);
                     let q = if active {
-                        s2.resize(q.len(), 0.0);
-                        effective_joints(&self.robot, values, q, &mut s2)?;
-                        &s2[..]
+                        qe.resize(q.len(), 0.0);
+                        effective_joints(&self.robot, values, q, &mut qe)?;
+                        &qe[..]
                     } else {
                         q
                     };
@@ -162,7 +170,7 @@ impl Chain {
                         let o = 3 * (k - k0t);
                         row(k, &poses[per * l..per * (l + 1)], &mut rt[o..o + 3]);
                     }
-                    s.qe = s2;
+                    s.qe = qe;
                     s.poses = poses;
                     c0 += CHUNK;
                 }
@@ -182,9 +190,9 @@ impl Chain {
     /// Fused normal equations of a model with 3 rows per measurement whose rows come from the joint-error
     /// Jacobian of kind `kind` of the robot columns `robot_cols` (robot parameter indices): `row(k, jac, pose,
     /// out)` writes measurement `k`'s 3 rows of `[J | r]` (the non-zeros of its `k_cols + 1` columns, the last the
-    /// residual) from its
-    /// configuration's Jacobian rows (`kind.rows() × robot_cols.len()`, row-major) and end frame (row-major 4 × 4).
-    /// Rows are weighted by `row_weights`, residuals written to `r`, `[WJ | Wr]ᵀ[WJ | Wr]` to `gram`.
+    /// residual; the rest are zero) from its configuration's Jacobian rows (`kind.rows() × robot_cols.len()`,
+    /// row-major) and end frame (row-major 4 × 4). Rows are weighted by `row_weights`, the residuals written to `r`
+    /// and `[WJ | Wr]ᵀ[WJ | Wr]` to `gram`.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn chunked_normal_equations(
         &self,
@@ -203,8 +211,9 @@ impl Chain {
         let mc = robot_cols.len();
         let rows = kind.rows();
         let k = k_cols;
-        let ld = 3 * CHUNK;
-        let task_len = CHUNK * TASK_CHUNKS;
+        let ld = 3 * GRAM_CHUNK;
+        let m_meas = r.len() / 3;
+        let task_len = GRAM_CHUNK * if m_meas <= SMALL { 1 } else { GRAM_TASK_CHUNKS };
         let task = |t: usize, rt: &mut [f64]| -> Result<Mat<f64>> {
             let mut g = Mat::<f64>::zeros(k + 1, k + 1);
             with_scratch(|s| -> Result<()> {
@@ -216,7 +225,7 @@ impl Chain {
                 a.resize(ld * (k + 1), 0.0);
                 let mut c0 = 0;
                 while c0 < mt {
-                    let (k0, k1) = (k0t + c0, k0t + (c0 + CHUNK).min(mt));
+                    let (k0, k1) = (k0t + c0, k0t + (c0 + GRAM_CHUNK).min(mt));
                     let nrows = 3 * (k1 - k0);
                     let q = gather(self, configs, k0, k1, s);
                     let nl = q.len() / self.robot.n_joints().max(1);
@@ -273,7 +282,7 @@ impl Chain {
                         1.0,
                         Par::Seq,
                     );
-                    c0 += CHUNK;
+                    c0 += GRAM_CHUNK;
                 }
                 s.a = a;
                 s.jac = jac;
