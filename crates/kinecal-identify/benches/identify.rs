@@ -291,6 +291,7 @@ fn bench(c: &mut Criterion) {
                 &v,
                 &cols,
                 black_box(&q),
+                None,
                 kinecal_kinematics::JacobianKind::Pose,
                 &mut jac,
                 Some(&mut poses),
@@ -318,7 +319,8 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("kernel/effective_joints/128", |b| {
         b.iter(|| {
-            kinecal_kinematics::eval::effective_joints(&robot, &v, black_box(&q), &mut qe).unwrap()
+            kinecal_kinematics::eval::effective_joints(&robot, &v, black_box(&q), None, &mut qe)
+                .unwrap()
         })
     });
     g.finish();

@@ -70,7 +70,7 @@ fn configurations(r: &Robot, n: usize, rng: &mut Rng) -> Vec<f64> {
 /// End frames of the true model (compliance included), row-major 4 × 4.
 fn frames(r: &Robot, v: &[f64], q: &[f64]) -> Vec<f64> {
     let mut qe = vec![0.0; q.len()];
-    effective_joints(r, v, q, &mut qe).unwrap();
+    effective_joints(r, v, q, None, &mut qe).unwrap();
     let prog = Program::with_values(r, v, Span::default(), &[]).unwrap();
     let mut f = vec![0.0; 16 * (q.len() / 6)];
     fk_batch(&prog, &qe, &mut f).unwrap();
@@ -357,4 +357,51 @@ fn identification_is_the_same_on_both_paths() {
     let (model, _) = points_model(1500, 6, 4, false);
     let model = model.with_sigma(10e-6).unwrap();
     same_identification(&model, &opts);
+}
+
+/// Backlash (with approach directions) and periodic joint errors next to the compliances: the chunked path gathers
+/// each chunk's directions with its joint rows, so fused and dense agree (one chunk and several, weighted).
+#[test]
+fn backlash_and_periodic_terms_fused_equals_dense() {
+    use kinecal_kinematics::robot::{Harmonic, JointTermsSpec};
+    let mut rng = Rng(77);
+    let (nominal, v0) = robots(&mut rng);
+    let mut spec = JointTermsSpec::new(nominal.links().len());
+    for l in 1..4 {
+        spec.backlash[l] = Some(0.0);
+        spec.harmonics[l] = vec![Harmonic {
+            order: 1,
+            sin: 0.0,
+            cos: 0.0,
+        }];
+    }
+    let robot = nominal.with_joint_terms(&spec).unwrap();
+    let np0 = nominal.parameters().len();
+    let terms: Vec<usize> = (np0..robot.parameters().len()).collect();
+    let mut ident = robot.identified_indices();
+    ident.extend(&terms);
+    let robot = robot.with_identify(&ident).unwrap();
+    for n in [80, 2500] {
+        let q = configurations(&robot, n, &mut rng);
+        let d: Vec<f64> = (0..q.len())
+            .map(|k| [-1.0, 0.0, 1.0][(k * 7 + k / 6) % 3])
+            .collect();
+        let mut v = robot.values();
+        v[..np0].copy_from_slice(&v0);
+        for &k in &terms {
+            v[k] = 2e-4 * rng.normal();
+        }
+        let p: Vec<f64> = (0..3 * n).map(|_| 0.5 * rng.normal()).collect();
+        let model = PositionModel::new(&robot, &q, &p)
+            .unwrap()
+            .with_directions(&d)
+            .unwrap();
+        let free = free_of(&model);
+        assert_eq!(free.len(), 31 + terms.len());
+        agree(&model, &v, &free, None, 1e-12);
+        let w: Vec<f64> = (0..model.n_residuals())
+            .map(|i| 1.0 + (i % 5) as f64 * 0.2)
+            .collect();
+        agree(&model, &v, &free, Some(&w), 1e-12);
+    }
 }

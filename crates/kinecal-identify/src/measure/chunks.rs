@@ -65,6 +65,8 @@ struct Scratch {
     /// The chunk's joint rows (gathered) and their effective values.
     q: Vec<f64>,
     qe: Vec<f64>,
+    /// The chunk's approach directions (gathered like `q`), when the chain has them.
+    d: Vec<f64>,
     /// Local configuration of each measurement of the chunk.
     local: Vec<usize>,
 }
@@ -96,32 +98,41 @@ impl RowsOut<'_> {
     }
 }
 
-/// The runs of equal configurations among measurements `k0..k1`: gathers their joint rows into `s.q` (unless
-/// `Identity`) and the local configuration of each measurement into `s.local`. Returns the joint rows to evaluate.
+/// The runs of equal configurations among measurements `k0..k1`: gathers their joint rows into `s.q` (and their
+/// approach directions into `s.d`; unless `Identity`) and the local configuration of each measurement into
+/// `s.local`. Returns the joint rows to evaluate and their directions (when the chain has them).
 fn gather<'q>(
     chain: &'q Chain,
     configs: Configs<'_>,
     k0: usize,
     k1: usize,
     s: &'q mut Scratch,
-) -> &'q [f64] {
+) -> (&'q [f64], Option<&'q [f64]>) {
     let nj = chain.robot.n_joints();
+    let dirs = chain.directions.as_deref();
     s.local.clear();
     if let Configs::Identity = configs {
         s.local.extend(0..k1 - k0);
-        return &chain.joints[k0 * nj..k1 * nj];
+        return (
+            &chain.joints[k0 * nj..k1 * nj],
+            dirs.map(|d| &d[k0 * nj..k1 * nj]),
+        );
     }
     s.q.clear();
+    s.d.clear();
     let mut last = usize::MAX;
     for k in k0..k1 {
         let c = configs.of(k);
         if c != last {
             s.q.extend_from_slice(&chain.joints[c * nj..(c + 1) * nj]);
+            if let Some(d) = dirs {
+                s.d.extend_from_slice(&d[c * nj..(c + 1) * nj]);
+            }
             last = c;
         }
         s.local.push(s.q.len() / nj - 1);
     }
-    &s.q
+    (&s.q, dirs.map(|_| &s.d[..]))
 }
 
 impl Chain {
@@ -150,10 +161,10 @@ impl Chain {
                     let (k0, k1) = (k0t + c0, k0t + (c0 + CHUNK).min(mt));
                     let mut qe = std::mem::take(&mut s.qe);
                     let mut poses = std::mem::take(&mut s.poses);
-                    let q = gather(self, configs, k0, k1, s);
+                    let (q, d) = gather(self, configs, k0, k1, s);
                     let q = if active {
                         qe.resize(q.len(), 0.0);
-                        effective_joints(&self.robot, values, q, &mut qe)?;
+                        effective_joints(&self.robot, values, q, d, &mut qe)?;
                         &qe[..]
                     } else {
                         q
@@ -227,7 +238,7 @@ impl Chain {
                 while c0 < mt {
                     let (k0, k1) = (k0t + c0, k0t + (c0 + GRAM_CHUNK).min(mt));
                     let nrows = 3 * (k1 - k0);
-                    let q = gather(self, configs, k0, k1, s);
+                    let (q, d) = gather(self, configs, k0, k1, s);
                     let nl = q.len() / self.robot.n_joints().max(1);
                     jac.resize(rows * nl * mc, 0.0);
                     poses.resize(16 * nl, 0.0);
@@ -237,6 +248,7 @@ impl Chain {
                         values,
                         robot_cols,
                         q,
+                        d,
                         kind,
                         &mut jac,
                         Some(&mut poses),
