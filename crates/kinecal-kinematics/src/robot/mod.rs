@@ -3,18 +3,21 @@
 //!
 //! Where things are: the description ([`RobotSpec`], `spec.rs`), its validation and compilation into the
 //! elementary-transform sequence ([`Robot::new`], `build.rs`; the sequence's types in `chain.rs`), and parameter
-//! look-up by name and pattern (`select.rs`), and the gravity model with its joint-compliance parameters
+//! look-up by name and pattern (`select.rs`), the exact conversion of any chain to modified DH/Hayati form
+//! ([`Robot::to_mdh`], `mdh.rs`), and the gravity model with its joint-compliance parameters
 //! (`gravity.rs`, the joint-error layer's description).
 
 mod build;
 mod chain;
 mod gravity;
+mod mdh;
 mod select;
 mod spec;
 mod urdf;
 
 pub use chain::{Axis, Element, Motion, Source};
 pub use gravity::{GravityModel, GravitySpec, Mass, STANDARD_GRAVITY};
+pub(crate) use mdh::frame_pose;
 pub use select::glob_match;
 pub use spec::{Convention, FramePose, JointType, LinkSpec, RobotSpec, Unit};
 pub use urdf::{UrdfChainSpec, UrdfJointSpec};

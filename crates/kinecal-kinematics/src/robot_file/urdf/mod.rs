@@ -318,10 +318,11 @@ fn axis_frame(axis: [f64; 3]) -> Isometry3<f64> {
 }
 
 /// `[x, y, z, roll, pitch, yaw]` of an isometry (URDF rpy).
+/// `[x, y, z, roll, pitch, yaw]` of an isometry (yaw first, then pitch and roll from the rest: accurate for every
+/// rotation, also at pitch = ±π/2 where a direct read of the three angles from the matrix loses them).
 fn placement(t: &Isometry3<f64>) -> [f64; 6] {
-    let (r, p, y) = t.rotation.euler_angles();
-    let v = t.translation.vector;
-    [v.x, v.y, v.z, r, p, y]
+    let f = crate::robot::frame_pose(t);
+    [f.x, f.y, f.z, f.rx, f.ry, f.rz]
 }
 
 fn from_placement(p: [f64; 6]) -> Isometry3<f64> {
