@@ -158,18 +158,44 @@ fn nominally_parallel_axes_get_a_hayati_beta() {
 
 #[test]
 fn every_builtin_robot_round_trips() {
+    let mut with_masses = 0;
     for name in kinecal_kinematics::builtin::names() {
         let robot = kinecal_kinematics::builtin::load(name).unwrap();
-        // the kinematics (a robot with masses is refused: its masses are placed in its own link frames)
-        let robot = if robot.gravity().is_some() {
-            assert!(robot.to_mdh().is_err(), "{name}");
-            Robot::new(&robot.to_spec()).unwrap()
-        } else {
-            robot
-        };
         let mdh = robot.to_mdh().unwrap();
         let e = worst(&robot, &mdh, 4);
         assert!(e < 1e-12, "{name}: {e}");
+        if robot.gravity().is_some() {
+            with_masses += 1;
+            // masses moved into the MDH frames: the same holding torques, and with compliance the same kinematics
+            let mut v = robot.values();
+            let mut vm = mdh.values();
+            for (k, p) in robot.parameters().iter().enumerate() {
+                if p.name.ends_with(".c") {
+                    v[k] = 1e-4 * (k as f64 % 3.0 - 1.0);
+                    vm[mdh.param_index(&p.name).unwrap()] = v[k];
+                }
+            }
+            let (robot, mdh) = (
+                robot.with_values(&v).unwrap(),
+                mdh.with_values(&vm).unwrap(),
+            );
+            for q in random_configs(&robot, 20, 8) {
+                let (a, b) = (
+                    eval::joint_torques(&robot, &robot.values(), &q).unwrap(),
+                    eval::joint_torques(&mdh, &mdh.values(), &q).unwrap(),
+                );
+                for (x, y) in a.iter().zip(&b) {
+                    assert!(
+                        (x - y).abs() < 1e-9 * (1.0 + x.abs()),
+                        "{name}: torques {a:?} vs {b:?}"
+                    );
+                }
+            }
+            let e = worst(&robot, &mdh, 9);
+            assert!(e < 1e-12, "{name}: with compliance {e}");
+        }
+        // and without masses, through a URDF
+        let robot = Robot::new(&robot.to_spec()).unwrap();
         // through a URDF: builtin → URDF → URDF form → MDH → URDF
         let text = urdf::to_urdf(&robot).unwrap();
         let base = if robot.has_base() {
@@ -180,6 +206,10 @@ fn every_builtin_robot_round_trips() {
         let u = urdf::parse(&text, "new.urdf", base, "tip_link").unwrap();
         round_trip(&u, name);
     }
+    assert!(
+        with_masses > 0,
+        "no built-in robot with masses was converted"
+    );
 }
 
 #[test]
@@ -338,5 +368,70 @@ proptest! {
         let e = close(&eval::fk(&robot, &q).unwrap(), &eval::fk(&mdh, &q).unwrap());
         prop_assert!(e < 1e-12, "{e}");
         prop_assert!(worst(&robot, &mdh, 11) < 1e-12);
+    }
+}
+
+#[test]
+fn link_form_documents_rebuild_the_robot_bit_for_bit() {
+    for (file, base, tip) in CHAINS {
+        let (text, path) = fixture(file);
+        let robot = urdf::parse(&text, &path, base, tip).unwrap();
+        let robot = perturbed(&robot, 3)
+            .with_frames(
+                Some(FramePose {
+                    x: 0.1,
+                    rz: 0.3,
+                    ..FramePose::default()
+                }),
+                None,
+            )
+            .unwrap();
+        let doc = urdf::to_link_form(&robot).unwrap();
+        let back = urdf::parse_link_form(&doc, "model").unwrap();
+        assert_eq!(back.values(), robot.values(), "{file}");
+        assert_eq!(
+            back.identified_indices(),
+            robot.identified_indices(),
+            "{file}"
+        );
+        let names = |r: &Robot| {
+            r.parameters()
+                .iter()
+                .map(|p| p.name.clone())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(names(&back), names(&robot));
+        assert_eq!(back.joint_limits(), robot.joint_limits());
+        for q in random_configs(&robot, 10, 6) {
+            assert_eq!(
+                eval::fk(&robot, &q).unwrap(),
+                eval::fk(&back, &q).unwrap(),
+                "{file}"
+            );
+        }
+    }
+    // a DH robot has no link form; bad documents name the field
+    let dh = kinecal_kinematics::builtin::load(kinecal_kinematics::builtin::names()[0]).unwrap();
+    assert!(urdf::to_link_form(&Robot::new(&dh.to_spec()).unwrap()).is_err());
+    let (text, path) = fixture("ur10e.urdf");
+    let doc =
+        urdf::to_link_form(&urdf::parse(&text, &path, "base_link", "tool0").unwrap()).unwrap();
+    for (bad, want) in [
+        (doc.replacen("kinecal-urdf-link-form", "other", 1), "format"),
+        (
+            doc.replacen("type = \"revolute\"", "type = \"floating\"", 1),
+            "type",
+        ),
+        (
+            doc.replacen("identify = [", "identify = [\"j9.x\", ", 1),
+            "j9.x",
+        ),
+        (doc.replacen("offset = ", "offsett = ", 1), "offsett"),
+        (doc.replacen("gain = 1.0", "gain = nan", 1), "j1.gain"),
+    ] {
+        let e = urdf::parse_link_form(&bad, "model.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(want), "{want}: {e}");
     }
 }

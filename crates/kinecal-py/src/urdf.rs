@@ -1,5 +1,6 @@
 //! `kinecal._core.urdf_robot` and `kinecal._core.write_urdf`: URDF import and write-back (the core's
-//! `robot_file::urdf`).
+//! `robot_file::urdf`); `robot_to_mdh` (the exact MDH/Hayati form of any robot) and the URDF link-form document
+//! that calibration results store (`urdf_link_form`, `urdf_link_form_robot`).
 
 use crate::errors::detached;
 use crate::robot::PyRobot;
@@ -57,4 +58,44 @@ pub fn write_urdf(
 #[pyfunction]
 pub fn robot_to_urdf(py: Python<'_>, robot: &PyRobot) -> PyResult<String> {
     crate::errors::attached(py, urdf::to_urdf(&robot.inner))
+}
+
+/// The exact equivalent modified-DH robot (Hayati β for nearly parallel axes, base and tool frames) of any robot
+/// (the core's `Robot::to_mdh`).
+#[pyfunction]
+pub fn robot_to_mdh(py: Python<'_>, robot: &PyRobot) -> PyResult<PyRobot> {
+    let r = robot.inner.clone();
+    let mdh = detached(py, || r.to_mdh())?;
+    Ok(RobotFile {
+        robot: mdh,
+        description: Some(format!(
+            "modified DH (Hayati β) form of {}, exact conversion",
+            robot.inner.name()
+        )),
+        source: None,
+        identify_source:
+            "the MDH form's default (the link geometry; base and tool as in the robot converted)"
+                .to_string(),
+    }
+    .into())
+}
+
+/// The URDF link-form document (TOML, `format = "kinecal-urdf-link-form"`) of a URDF robot: every parameter and
+/// identify flag, read back bit-identically by [`urdf_link_form_robot`].
+#[pyfunction]
+pub fn urdf_link_form(py: Python<'_>, robot: &PyRobot) -> PyResult<String> {
+    crate::errors::attached(py, urdf::to_link_form(&robot.inner))
+}
+
+/// The robot of a URDF link-form document; `name` labels it in error messages.
+#[pyfunction]
+pub fn urdf_link_form_robot(py: Python<'_>, text: &str, name: &str) -> PyResult<PyRobot> {
+    let robot = crate::errors::attached(py, urdf::parse_link_form(text, name))?;
+    Ok(RobotFile {
+        robot,
+        description: Some(format!("URDF chain ({name})")),
+        source: Some(name.to_string()),
+        identify_source: "the identify list of the link-form document".to_string(),
+    }
+    .into())
 }

@@ -110,25 +110,24 @@ impl Robot {
     /// frames and the 45° threshold.
     ///
     /// Parameter flags: the link geometry is marked for identification (as every MDH robot); the base and tool
-    /// frames are marked when every base (tool) parameter of this robot was. Nominal values are the converted
-    /// current values.
+    /// frames are marked when every base (tool) parameter of this robot was; joint compliances `jN.c` keep their
+    /// values and flags. Nominal values are the converted current values. A gravity model comes along: each mass
+    /// moved into its MDH link's frame (masses of fixed links joined with their moving link's), the payload into
+    /// the last MDH frame, so the holding torques are the same.
     ///
     /// # Errors
-    /// [`KinematicsError::InvalidModel`](crate::KinematicsError::InvalidModel) for a robot with a gravity model (its
-    /// masses are placed in the links' frames, which the conversion changes: convert first, then add the masses).
+    /// [`KinematicsError::InvalidModel`](crate::KinematicsError::InvalidModel) for a robot without moving joints;
+    /// the errors of [`Robot::new`] and [`Robot::with_gravity`] for values beyond their plausible range.
     pub fn to_mdh(&self) -> Result<Robot> {
-        if self.gravity.is_some() {
-            return Err(invalid(
-                "to_mdh: the robot has a gravity model (masses in its link frames); convert the robot without it \
-                 and add the masses to the MDH robot",
-            ));
-        }
         let v = self.values();
-        // world pose of each joint's axis frame (z along the motion) at the zero reading, and of the tip
+        // world pose of each joint's axis frame (z along the motion) at the zero reading, and of the tip; `after[k]`
+        // the pose after the first k elements (the link frames, for the masses)
         let mut t = Isometry3::identity();
         let mut axes: Vec<Isometry3<f64>> = Vec::with_capacity(self.n_joints);
         let mut zero = Vec::with_capacity(self.n_joints);
         let mut gains = Vec::with_capacity(self.n_joints);
+        let mut after = Vec::with_capacity(self.elements.len() + 1);
+        after.push(t);
         for e in &self.elements {
             match e.source {
                 Source::Param(p) => t *= elem(e.motion, e.axis, v[p]),
@@ -145,6 +144,7 @@ impl Robot {
                     gains.push(v[gain]);
                 }
             }
+            after.push(t);
         }
         let tip = t;
         let n = axes.len();
@@ -259,6 +259,9 @@ impl Robot {
             base: Some(base),
             tool: Some(tool),
         })?;
+        if let Some(g) = self.gravity.as_deref() {
+            r = r.with_gravity(&self.mdh_gravity(g, &frames, &after)?)?;
+        }
         let all_marked = |prefix: &str| {
             let mut it = self
                 .params
@@ -269,12 +272,72 @@ impl Robot {
         };
         let (mark_base, mark_tool) = (all_marked("base."), all_marked("tool."));
         for p in r.params.iter_mut() {
+            let was = |q: &&super::Parameter| q.name == p.name && q.name.ends_with(".c");
             if (mark_base && p.name.starts_with("base."))
                 || (mark_tool && p.name.starts_with("tool."))
             {
                 p.identify = true;
+            } else if let Some(q) = self.params.iter().find(was) {
+                // joint compliances: same joints, same values and flags
+                p.value = q.value;
+                p.nominal = q.nominal;
+                p.identify = q.identify;
             }
         }
         Ok(r)
+    }
+
+    /// The gravity model of the MDH form: each link's mass moved into the MDH frame of the last moving joint at or
+    /// before it (several links of one MDH link combined: total mass, mass-weighted centre — the static torques
+    /// depend on nothing else), masses before the first joint dropped (no joint carries them), the payload moved
+    /// from this robot's flange frame to the last MDH frame; compliance values per joint.
+    fn mdh_gravity(
+        &self,
+        g: &super::GravityModel,
+        frames: &[Isometry3<f64>],
+        after: &[Isometry3<f64>],
+    ) -> Result<super::GravitySpec> {
+        let n = frames.len();
+        let mut spec = super::GravitySpec::new(n);
+        spec.gravity = g.gravity;
+        // world-frame mass and first moment per MDH link
+        let mut acc: Vec<(f64, Vector3<f64>)> = vec![(0.0, Vector3::zeros()); n];
+        let mut joint: Option<usize> = None;
+        let last = after.len() - 1;
+        for (i, l) in self.links.iter().enumerate() {
+            if l.joint.is_some() {
+                joint = l.joint;
+            }
+            let (Some(j), Some(m)) = (joint, g.links.get(i).copied().flatten()) else {
+                continue;
+            };
+            let end = g.link_end.get(i).copied().unwrap_or(0).min(last);
+            let c = after[end] * nalgebra::Point3::from(m.com);
+            acc[j].0 += m.mass;
+            acc[j].1 += c.coords * m.mass;
+        }
+        for (j, (mass, moment)) in acc.into_iter().enumerate() {
+            if mass > 0.0 {
+                let c = frames[j].inverse() * nalgebra::Point3::from(moment / mass);
+                spec.links[j] = Some(super::Mass {
+                    mass,
+                    com: [c.x, c.y, c.z],
+                });
+            }
+        }
+        if let Some(p) = g.payload {
+            let flange = after[self.tool_start.min(last)];
+            let c = frames[n - 1].inverse() * (flange * nalgebra::Point3::from(p.com));
+            spec.payload = Some(super::Mass {
+                mass: p.mass,
+                com: [c.x, c.y, c.z],
+            });
+        }
+        for j in 0..n {
+            if let Some(p) = g.compliance.get(j).copied().flatten() {
+                spec.compliance[j] = self.params.get(p).map(|p| p.value);
+            }
+        }
+        Ok(spec)
     }
 }

@@ -14,13 +14,18 @@
 //! Export: per moving joint whose parameters changed, the joint's `origin` is rewritten (its offset folded in:
 //! URDF has no joint offset); a changed tool is written into the last fixed joint of the chain. The base frame
 //! (world ← base link, an instrument frame) is not part of the file and is not written.
+//!
+//! The link form itself (every parameter, base and tool included) is also written as a small TOML document
+//! (`form.rs`, [`to_link_form`]): what a calibration result stores to rebuild a URDF robot exactly.
 
 use crate::error::{KinematicsError, Result};
 use crate::robot::{FramePose, JointType, Robot, UrdfChainSpec, UrdfJointSpec};
 
+mod form;
 mod new;
 mod write;
 
+pub use form::{parse_link_form, to_link_form, LINK_FORM};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 pub use new::to_urdf;
 pub use write::write;
