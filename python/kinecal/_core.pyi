@@ -51,6 +51,9 @@ __all__ = [
     "urdf_robot",
     "write_urdf",
     "robot_to_urdf",
+    "robot_to_mdh",
+    "urdf_link_form",
+    "urdf_link_form_robot",
     "Pool",
     "Indices",
     "StartReport",
@@ -807,6 +810,15 @@ def write_urdf(robot: Robot, original: str, base_link: str, tip_link: str) -> st
 
 def robot_to_urdf(robot: Robot) -> str:
     """A new URDF text for any robot (links ``world``/``base_link`` … ``tip_link``)."""
+
+def robot_to_mdh(robot: Robot) -> Robot:
+    """The exact modified-DH (Hayati β) equivalent of any robot, with base and tool frames."""
+
+def urdf_link_form(robot: Robot) -> str:
+    """The URDF link-form document (TOML) of a URDF robot."""
+
+def urdf_link_form_robot(text: str, name: str) -> Robot:
+    """The robot of a URDF link-form document; ``name`` labels it in error messages."""
 
 # ----------------------------------------------------------------------------- configuration selection (kinecal.design)
 @final

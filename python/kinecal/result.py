@@ -428,9 +428,10 @@ class CalibrationResult:
             "robot": self.robot.name,
             "robot_kind": "serial" if isinstance(self.robot, Robot) else "delta",
             "units": "SI (m, rad)",
-            # The robot the calibration started from, with its nominal values, as a robot file: with the identified
-            # values of `parameters` it rebuilds the calibrated robot (kinecal.load_result).
-            "model": self.nominal_robot.with_values(self.nominal_robot.nominal).to_toml("m", "rad"),
+            # The robot the calibration started from, with its nominal values, as a robot file (a URDF chain: its
+            # link-form document, `model_form`): with the identified values of `parameters` it rebuilds the
+            # calibrated robot (kinecal.load_result).
+            **_model_section(self.nominal_robot.with_values(self.nominal_robot.nominal)),
             "verdict": self.verdict,
             "start": None if self.start is None else self.start.to_dict(),
             "checks": [c.to_dict() for c in self.checks],
@@ -565,6 +566,16 @@ def serial_robots(result: CalibrationResult | SavedResult, what: str) -> tuple[R
     return nominal, robot
 
 
+URDF_LINK_FORM = "urdf-link-form"
+
+
+def _model_section(robot: Robot | DeltaRobot) -> dict[str, str]:
+    """`model` (and `model_form` for a URDF chain) of the result JSON: the robot with its nominal values."""
+    if isinstance(robot, Robot) and robot.convention == "urdf":
+        return {"model_form": URDF_LINK_FORM, "model": robot.to_link_form()}
+    return {"model": robot.to_toml("m", "rad")}
+
+
 class SavedResult:
     """A calibration result read back from its JSON file (:func:`load_result`): the nominal and the calibrated robot,
     and the file's content as plain data (``data``)."""
@@ -581,7 +592,14 @@ class SavedResult:
         if not isinstance(model, str):
             raise DataError(f"{path}: the result has no `model` (written by kinecal before the format had one)")
         kind = data.get("robot_kind", "serial")
-        if kind == "delta":
+        form = data.get("model_form", "robot-file")
+        if form not in ("robot-file", URDF_LINK_FORM):
+            raise DataError(f'{path}: `model_form` must be "robot-file" or "{URDF_LINK_FORM}", got {form!r}')
+        if form == URDF_LINK_FORM:
+            if kind != "serial":
+                raise DataError(f"{path}: a `{URDF_LINK_FORM}` model is a serial arm, got `robot_kind` {kind!r}")
+            self.nominal_robot = Robot.from_link_form(model, f"{path}: model")
+        elif kind == "delta":
             from .delta.robot import DeltaRobot
 
             self.nominal_robot = DeltaRobot.from_toml_str(model, f"{path}: model")

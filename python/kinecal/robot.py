@@ -94,15 +94,42 @@ class Robot:
 
     # URDF link form (docs/urdf.md) ---------------------------------------------
     @classmethod
-    def from_urdf(cls, path: str | os.PathLike[str], base_link: str, tip_link: str) -> Robot:
+    def from_urdf(
+        cls, path: str | os.PathLike[str], base_link: str, tip_link: str, *, form: Literal["urdf", "mdh"] = "urdf"
+    ) -> Robot:
         """The serial chain from ``base_link`` to ``tip_link`` of a URDF file (docs/urdf.md): fixed joints folded,
         parameters ``jN.x … jN.yaw, jN.offset`` per moving joint, the fixed joints after the last one as ``tool.*``.
         Malformed XML, unknown links, closed loops, floating/planar/mimic joints raise :class:`ModelError` naming
-        the file, line and element."""
+        the file, line and element. ``form="mdh"`` gives the exact modified-DH equivalent instead (:meth:`to_mdh`)."""
         for name, v in (("base_link", base_link), ("tip_link", tip_link)):
             if not isinstance(v, str):
                 raise DataError(f"`{name}` must be a link name, got {v!r}")
-        return cls(_core.urdf_robot(to_path(path, "path"), base_link, tip_link))
+        if form not in ("urdf", "mdh"):
+            raise DataError(f'`form` must be "urdf" or "mdh", got {form!r}')
+        robot = cls(_core.urdf_robot(to_path(path, "path"), base_link, tip_link))
+        return robot.to_mdh() if form == "mdh" else robot
+
+    def to_mdh(self) -> Robot:
+        """The exact modified-DH equivalent of this robot (any convention; docs/urdf.md, "URDF → MDH"): Craig's
+        links with a Hayati β where consecutive joint axes are within 45° of parallel, base and tool frames; the same
+        forward kinematics for every joint reading (≤ 1e-12), the same joint readings, gains and limits (an axis
+        along −z turns the frame, it does not flip the gain). The link geometry is marked for identification; base
+        and tool frames are marked when all of this robot's were; joint compliances keep their values. Masses and
+        payload are moved into the MDH frames (the same holding torques)."""
+        return Robot(_core.robot_to_mdh(self._r))
+
+    def to_link_form(self) -> str:
+        """The URDF link-form document of a URDF robot (TOML, ``format = "kinecal-urdf-link-form"``, docs/formats.md):
+        every parameter and identify flag; :meth:`from_link_form` reads it back bit for bit. What a calibration result
+        stores for a URDF robot. A DH/MDH robot raises :class:`ModelError` (it has :meth:`to_toml`)."""
+        return _core.urdf_link_form(self._r)
+
+    @classmethod
+    def from_link_form(cls, text: str, name: str = "<string>") -> Robot:
+        """The robot of a URDF link-form document (:meth:`to_link_form`); ``name`` is shown in error messages."""
+        if not (isinstance(text, str) and isinstance(name, str)):
+            raise DataError(f"`text` and `name` must be strings, got {type(text).__name__}, {type(name).__name__}")
+        return cls(_core.urdf_link_form_robot(text, name))
 
     def save_urdf(
         self, path: str | os.PathLike[str], original: str | os.PathLike[str], base_link: str, tip_link: str
@@ -385,7 +412,8 @@ class Robot:
         if self.convention == "urdf":
             raise ModelError(
                 f"robot {self.name!r} is a URDF chain, which the TOML robot file cannot describe: write it back into "
-                "its URDF with save_urdf(path, original, base_link, tip_link)"
+                "its URDF with save_urdf(path, original, base_link, tip_link), or save its exact modified-DH "
+                "equivalent, to_mdh()"
             )
         return self._r.to_toml(length_unit, angle_unit)
 

@@ -1,5 +1,6 @@
 """``kinecal urdf ROBOT.urdf BASE TIP [CONSTRAINTS.csv]``: a URDF chain's parameters, or its calibration from
-tracker-free constraint measurements written back into a copy of the URDF (docs/urdf.md)."""
+tracker-free constraint measurements written back into a copy of the URDF (``-o``), as a result JSON
+(``--result-json``) and as the exact modified-DH robot file (``--mdh``; docs/urdf.md)."""
 
 from __future__ import annotations
 
@@ -36,6 +37,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser], common: a
         help="relative singular-value threshold of the identifiable subspace (default 1e-3: weak directions are left)",
     )
     s.add_argument("-o", "--output", help="write the calibrated chain into a copy of the URDF here")
+    s.add_argument("--result-json", metavar="PATH", help="write the calibration result as JSON (docs/formats.md) here")
+    s.add_argument(
+        "--mdh",
+        metavar="OUT.toml",
+        help="write the chain's exact modified-DH equivalent (the calibrated chain when calibrating) as a robot file",
+    )
     s.set_defaults(func=run)
 
 
@@ -52,20 +59,32 @@ def _distance(text: str) -> tuple[str, str, float]:
 def run(args: argparse.Namespace) -> int:
     robot = Robot.from_urdf(args.urdf, args.base_link, args.tip_link)
     if args.constraints is None:
-        if args.output is not None:
-            raise DataError("`--output` needs constraint measurements to calibrate from")
+        for flag, v in (("--output", args.output), ("--result-json", args.result_json)):
+            if v is not None:
+                raise DataError(f"`{flag}` needs constraint measurements to calibrate from")
+        if args.mdh is not None:
+            robot.to_mdh().save(args.mdh)
         table = robot.parameters
         if args.json:
-            emit_json({"name": robot.name, "n_joints": robot.n_joints, "parameters": list(table.names)})
+            emit_json(
+                {"name": robot.name, "n_joints": robot.n_joints, "parameters": list(table.names), "mdh": args.mdh}
+            )
         else:
             print(f"{robot.name}: {robot.n_joints} joints, {len(table.names)} parameters")
             print(", ".join(table.names))
+            if args.mdh is not None:
+                print(f"modified-DH equivalent written to {args.mdh}")
         return 0
     data = read_constraints_csv(args.constraints, distances=[_distance(d) for d in args.distance])
     free = [*FREE, "socket.*"] + (["tool.x", "tool.y", "tool.z"] if args.tool else [])
     res = calibrate(robot, data, free=free, subspace=True, method="svd", rank_rtol=args.rank_rtol)
+    calibrated = serial_robots(res, "kinecal urdf")[1]
     if args.output is not None:
-        serial_robots(res, "kinecal urdf")[1].save_urdf(args.output, args.urdf, args.base_link, args.tip_link)
+        calibrated.save_urdf(args.output, args.urdf, args.base_link, args.tip_link)
+    if args.result_json is not None:
+        res.save_json(args.result_json)
+    if args.mdh is not None:
+        calibrated.to_mdh().save(args.mdh)
     if args.json:
         emit_json(
             {
@@ -76,10 +95,13 @@ def run(args: argparse.Namespace) -> int:
                 "unidentifiable": res.unidentifiable,
                 "verdict": res.verdict,
                 "output": args.output,
+                "result_json": args.result_json,
+                "mdh": args.mdh,
             }
         )
     else:
         print(res.summary())
-        if args.output is not None:
-            print(f"calibrated chain written to {args.output}")
+        for what, v in (("calibrated chain", args.output), ("result", args.result_json), ("MDH robot", args.mdh)):
+            if v is not None:
+                print(f"{what} written to {v}")
     return 0 if res.success else 1
