@@ -221,10 +221,10 @@ def run_figaroh(dataset: str, sigma: tuple[float, float], repeat: int) -> Run:
 
 def _row(r: Run) -> str:
     med = statistics.median(r.times)
-    span = f"{min(r.times) * 1e3:.3g}–{max(r.times) * 1e3:.3g}"
+    span = f"{min(r.times) * 1e3:.1f}–{max(r.times) * 1e3:.1f}"
     return (
         f"| {r.tool} {r.version} | {r.pos_before_mm:.2f} mm / {r.deg_before:.3f}° | "
-        f"{r.pos_after_mm:.3f} mm / {r.deg_after:.4f}° | {r.n_free} → {r.rank} | {med * 1e3:.3g} ms ({span}) |"
+        f"{r.pos_after_mm:.3f} mm / {r.deg_after:.4f}° | {r.n_free} → {r.rank} | {med * 1e3:.1f} ms ({span}) |"
     )
 
 
@@ -246,8 +246,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"FIGAROH not run: {e} (pip install figaroh pin)", file=sys.stderr)
     with open("/proc/loadavg") as f:
         load_avg = " ".join(f.read().split()[:3])
+    cpu = platform.machine()
+    with contextlib.suppress(OSError), open("/proc/cpuinfo") as f:
+        cpu = next((ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")), cpu)
     print(
-        f"# {platform.machine()} {os.cpu_count()} CPUs, Python {platform.python_version()}, load {load_avg}, "
+        f"# {cpu}, {os.cpu_count()} CPUs, Python {platform.python_version()}, load {load_avg}, "
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; σ = {args.sigma_mm} mm, {args.sigma_rad} rad"
     )
     print(
@@ -257,6 +260,9 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|")
     for r in runs:
         print(_row(r))
+    if len(runs) == 2:
+        ratio = statistics.median(runs[1].times) / statistics.median(runs[0].times)
+        print(f"# FIGAROH / kinecal wall time (medians): {ratio:.0f}×")
     return 0
 
 
