@@ -163,3 +163,23 @@ def test_cli_urdf_mdh_and_result_json(tmp_path: object) -> None:
     saved = kinecal.load_result(res).robot
     assert _pose_gap(cal, saved, q) < 1e-12
     assert _pose_gap(cal, kinecal.Robot.from_toml(mdh), q) < 1e-11
+
+
+def test_ur10e_result_with_unknown_frames_saves_and_loads(tmp_path: object) -> None:
+    # the UR10e camera data: base (camera) and tool (target) frames added by the unknown-frame start
+    robot = kinecal.Robot.from_urdf(os.path.join(FIX, "urdf", "ur10e.urdf"), "base_link", "tool0")
+    with open(os.path.join(FIX, "figaroh-ur10e", "calibration.csv")) as f:
+        a = np.loadtxt(f, delimiter=",", skiprows=1)
+    quats = np.array([study._quat_rpy(*r) for r in a[:, 3:6]])
+    data = kinecal.Measurements(kind="pose", joints=a[:, 6:12], points=a[:, 0:3], quaternions=quats)
+    free = [*study.FREE[:-3], "base.*", "tool.*"]
+    res = kinecal.calibrate(
+        robot, data, free=free, sigma=1e-3, sigma_orientation=1e-2, frame="unknown", subspace=True, method="svd"
+    )
+    path = os.path.join(str(tmp_path), "ur10e.json")
+    res.save_json(path)
+    saved = kinecal.load_result(path)
+    q = _configs(robot, 100, 6)
+    assert _pose_gap(saved.robot, res.robot, q) < 1e-12
+    # and its exact MDH equivalent
+    assert _pose_gap(saved.robot.to_mdh(), res.robot, q) < 1e-12
