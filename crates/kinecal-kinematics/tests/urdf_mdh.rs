@@ -435,3 +435,58 @@ fn link_form_documents_rebuild_the_robot_bit_for_bit() {
         assert!(e.contains(want), "{want}: {e}");
     }
 }
+
+/// Back from a changed MDH robot into the URDF chain's own form, and into a copy of the original file.
+#[test]
+fn calibrated_mdh_goes_back_into_the_original_urdf() {
+    for (file, base, tip) in CHAINS {
+        let (text, path) = fixture(file);
+        let robot = urdf::parse(&text, &path, base, tip).unwrap();
+        let mdh = robot.to_mdh().unwrap();
+        // unchanged: the same parameters (to rounding)
+        let same = robot.with_mdh_kinematics(&mdh).unwrap();
+        let names = |r: &Robot| {
+            r.parameters()
+                .iter()
+                .map(|p| p.name.clone())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(names(&same), names(&robot), "{file}");
+        for (a, b) in same.values().iter().zip(robot.values()) {
+            let d = (a - b).abs();
+            assert!(
+                d.min((2.0 * std::f64::consts::PI - d).abs()) < 1e-9,
+                "{file}: {a} vs {b}"
+            );
+        }
+        // calibrated in MDH form (the base frame as it was, and the tool where the chain has none): the same
+        // chain, written into a copy of the file
+        let mut v = perturbed(&mdh, 21).values();
+        for (k, p) in mdh.parameters().iter().enumerate() {
+            if p.name.starts_with("base.") || (p.name.starts_with("tool.") && !robot.has_tool()) {
+                v[k] = mdh.values()[k];
+            }
+        }
+        let cal = mdh.with_values(&v).unwrap();
+        let back = robot.with_mdh_kinematics(&cal).unwrap();
+        assert_eq!(names(&back), names(&robot), "{file}");
+        assert!(worst(&back, &cal, 12) < 1e-12, "{file}");
+        let out = urdf::write(&text, &path, base, tip, &back).unwrap();
+        let reread = urdf::parse(&out, &path, base, tip).unwrap();
+        let e = worst(&reread, &cal, 13);
+        assert!(e < 1e-12, "{file}: written back {e}");
+        // a changed base too: a base frame is added to the chain
+        let back = robot.with_mdh_kinematics(&perturbed(&mdh, 22)).unwrap();
+        assert!(
+            back.has_base() && worst(&back, &perturbed(&mdh, 22), 14) < 1e-12,
+            "{file}"
+        );
+    }
+    // not this chain's MDH form: refused, naming the difference
+    let (text, path) = fixture("ur10e.urdf");
+    let robot = urdf::parse(&text, &path, "base_link", "tool0").unwrap();
+    let other = kinecal_kinematics::builtin::load("kuka_kr6_r700_sixx").unwrap();
+    let e = robot.with_mdh_kinematics(&other).unwrap_err().to_string();
+    assert!(e.contains("parameter"), "{e}");
+    assert!(other.with_mdh_kinematics(&robot.to_mdh().unwrap()).is_err());
+}

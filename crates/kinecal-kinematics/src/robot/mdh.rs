@@ -73,7 +73,7 @@ pub(crate) fn frame_pose(t: &Isometry3<f64>) -> FramePose {
     }
 }
 
-fn elem(motion: Motion, axis: Axis, x: f64) -> Isometry3<f64> {
+pub(super) fn elem(motion: Motion, axis: Axis, x: f64) -> Isometry3<f64> {
     let mut d = Vector3::zeros();
     d[axis as usize] = 1.0;
     match motion {

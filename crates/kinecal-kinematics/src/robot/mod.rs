@@ -4,13 +4,15 @@
 //! Where things are: the description ([`RobotSpec`], `spec.rs`), its validation and compilation into the
 //! elementary-transform sequence ([`Robot::new`], `build.rs`; the sequence's types in `chain.rs`), and parameter
 //! look-up by name and pattern (`select.rs`), the exact conversion of any chain to modified DH/Hayati form
-//! ([`Robot::to_mdh`], `mdh.rs`), and the gravity model with its joint-compliance parameters
+//! ([`Robot::to_mdh`], `mdh.rs`) and back into a URDF chain's form ([`Robot::with_mdh_kinematics`], `mdh_urdf.rs`),
+//! and the gravity model with its joint-compliance parameters
 //! (`gravity.rs`, the joint-error layer's description).
 
 mod build;
 mod chain;
 mod gravity;
 mod mdh;
+mod mdh_urdf;
 mod select;
 mod spec;
 mod urdf;
