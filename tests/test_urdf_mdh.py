@@ -183,3 +183,27 @@ def test_ur10e_result_with_unknown_frames_saves_and_loads(tmp_path: object) -> N
     assert _pose_gap(saved.robot, res.robot, q) < 1e-12
     # and its exact MDH equivalent
     assert _pose_gap(saved.robot.to_mdh(), res.robot, q) < 1e-12
+
+
+def test_mdh_calibration_back_into_the_original_urdf(tmp_path: object) -> None:
+    path = os.path.join(FIX, "urdf", "iiwa14.urdf")
+    robot = kinecal.Robot.from_urdf(path, "base_link", "ball_link")
+    mdh = robot.to_mdh()
+    names = list(mdh.parameters.names)
+    v = mdh.values.copy()
+    rng = np.random.default_rng(8)
+    for k, n in enumerate(names):
+        if not (n.startswith("base.") or n.endswith(".gain")):
+            v[k] += 1e-3 * rng.uniform(-1, 1)
+    cal = mdh.with_values(v)
+    back = robot.with_mdh(cal)
+    assert list(back.parameters.names) == list(robot.parameters.names)
+    q = _configs(robot, 100, 9)
+    assert _pose_gap(back, cal, q) < 1e-12
+    out = os.path.join(str(tmp_path), "cal.urdf")
+    back.save_urdf(out, path, "base_link", "ball_link")
+    assert _pose_gap(kinecal.Robot.from_urdf(out, "base_link", "ball_link"), cal, q) < 1e-12
+    with pytest.raises(ModelError, match="MDH form"):
+        robot.with_mdh(kinecal.Robot.builtin("kuka_kr6_r700_sixx"))
+    with pytest.raises(DataError, match="mdh"):
+        robot.with_mdh("x")  # type: ignore[arg-type]

@@ -54,6 +54,7 @@ __all__ = [
     "robot_to_mdh",
     "urdf_link_form",
     "urdf_link_form_robot",
+    "urdf_with_mdh_kinematics",
     "Pool",
     "Indices",
     "StartReport",
@@ -819,6 +820,9 @@ def urdf_link_form(robot: Robot) -> str:
 
 def urdf_link_form_robot(text: str, name: str) -> Robot:
     """The robot of a URDF link-form document; ``name`` labels it in error messages."""
+
+def urdf_with_mdh_kinematics(robot: Robot, mdh: Robot) -> Robot:
+    """The URDF robot with the kinematics of ``mdh``, a changed copy of its MDH form."""
 
 # ----------------------------------------------------------------------------- configuration selection (kinecal.design)
 @final

@@ -118,6 +118,16 @@ class Robot:
         payload are moved into the MDH frames (the same holding torques)."""
         return Robot(_core.robot_to_mdh(self._r))
 
+    def with_mdh(self, mdh: Robot) -> Robot:
+        """This URDF chain with the kinematics of ``mdh``, a changed (e.g. calibrated) copy of :meth:`to_mdh` of it:
+        the same joints, parameter names and offsets, placements set so that the forward kinematics are ``mdh``'s
+        (≤ 1e-12); a base or tool frame is added only when ``mdh`` needs one the chain lacks. :meth:`save_urdf` then
+        writes an MDH calibration into a copy of the original URDF. :class:`ModelError` when this robot is not a
+        URDF chain or ``mdh`` is not its MDH form (naming the first differing parameter)."""
+        if not isinstance(mdh, Robot):
+            raise DataError(f"`mdh` must be a Robot, got {type(mdh).__name__}")
+        return Robot(_core.urdf_with_mdh_kinematics(self._r, mdh._r))
+
     def to_link_form(self) -> str:
         """The URDF link-form document of a URDF robot (TOML, ``format = "kinecal-urdf-link-form"``, docs/formats.md):
         every parameter and identify flag; :meth:`from_link_form` reads it back bit for bit. What a calibration result

@@ -62,6 +62,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(urdf::robot_to_mdh, m)?)?;
     m.add_function(wrap_pyfunction!(urdf::urdf_link_form, m)?)?;
     m.add_function(wrap_pyfunction!(urdf::urdf_link_form_robot, m)?)?;
+    m.add_function(wrap_pyfunction!(urdf::urdf_with_mdh_kinematics, m)?)?;
     m.add_class::<design::PyPool>()?;
     m.add_class::<design::PyIndices>()?;
     m.add_class::<design::PySelection>()?;

@@ -99,3 +99,25 @@ pub fn urdf_link_form_robot(py: Python<'_>, text: &str, name: &str) -> PyResult<
     }
     .into())
 }
+
+/// The URDF robot `robot` with the kinematics of `mdh`, a changed copy of its MDH form (the core's
+/// `Robot::with_mdh_kinematics`).
+#[pyfunction]
+pub fn urdf_with_mdh_kinematics(
+    py: Python<'_>,
+    robot: &PyRobot,
+    mdh: &PyRobot,
+) -> PyResult<PyRobot> {
+    let (r, m) = (robot.inner.clone(), mdh.inner.clone());
+    let out = detached(py, || r.with_mdh_kinematics(&m))?;
+    Ok(RobotFile {
+        robot: out,
+        description: Some(format!(
+            "URDF chain {} with the kinematics of an MDH robot",
+            robot.inner.name()
+        )),
+        source: None,
+        identify_source: "the URDF chain's identify flags".to_string(),
+    }
+    .into())
+}
