@@ -51,6 +51,10 @@ __all__ = [
     "urdf_robot",
     "write_urdf",
     "robot_to_urdf",
+    "robot_to_mdh",
+    "urdf_link_form",
+    "urdf_link_form_robot",
+    "urdf_with_mdh_kinematics",
     "Pool",
     "Indices",
     "StartReport",
@@ -807,6 +811,18 @@ def write_urdf(robot: Robot, original: str, base_link: str, tip_link: str) -> st
 
 def robot_to_urdf(robot: Robot) -> str:
     """A new URDF text for any robot (links ``world``/``base_link`` … ``tip_link``)."""
+
+def robot_to_mdh(robot: Robot) -> Robot:
+    """The exact modified-DH (Hayati β) equivalent of any robot, with base and tool frames."""
+
+def urdf_link_form(robot: Robot) -> str:
+    """The URDF link-form document (TOML) of a URDF robot."""
+
+def urdf_link_form_robot(text: str, name: str) -> Robot:
+    """The robot of a URDF link-form document; ``name`` labels it in error messages."""
+
+def urdf_with_mdh_kinematics(robot: Robot, mdh: Robot) -> Robot:
+    """The URDF robot with the kinematics of ``mdh``, a changed copy of its MDH form."""
 
 # ----------------------------------------------------------------------------- configuration selection (kinecal.design)
 @final

@@ -3,13 +3,17 @@
 //!
 //! Where things are: the description ([`RobotSpec`], `spec.rs`), its validation and compilation into the
 //! elementary-transform sequence ([`Robot::new`], `build.rs`; the sequence's types in `chain.rs`), and parameter
-//! look-up by name and pattern (`select.rs`), and the joint-error layer's description: the gravity model with its
-//! joint-compliance parameters (`gravity.rs`), backlash and periodic joint errors (`joint_terms.rs`).
+//! look-up by name and pattern (`select.rs`), the exact conversion of any chain to modified DH/Hayati form
+//! ([`Robot::to_mdh`], `mdh.rs`) and back into a URDF chain's form ([`Robot::with_mdh_kinematics`], `mdh_urdf.rs`),
+//! and the joint-error layer's description: the gravity model with its joint-compliance parameters (`gravity.rs`),
+//! backlash and periodic joint errors (`joint_terms.rs`).
 
 mod build;
 mod chain;
 mod gravity;
 mod joint_terms;
+mod mdh;
+mod mdh_urdf;
 mod select;
 mod spec;
 mod urdf;
@@ -17,6 +21,7 @@ mod urdf;
 pub use chain::{Axis, Element, Motion, Source};
 pub use gravity::{GravityModel, GravitySpec, Mass, STANDARD_GRAVITY};
 pub use joint_terms::{Harmonic, JointTerms, JointTermsSpec, MAX_HARMONIC};
+pub(crate) use mdh::frame_pose;
 pub use select::glob_match;
 pub use spec::{Convention, FramePose, JointType, LinkSpec, RobotSpec, Unit};
 pub use urdf::{UrdfChainSpec, UrdfJointSpec};

@@ -14,13 +14,18 @@
 //! Export: per moving joint whose parameters changed, the joint's `origin` is rewritten (its offset folded in:
 //! URDF has no joint offset); a changed tool is written into the last fixed joint of the chain. The base frame
 //! (world ← base link, an instrument frame) is not part of the file and is not written.
+//!
+//! The link form itself (every parameter, base and tool included) is also written as a small TOML document
+//! (`form.rs`, [`to_link_form`]): what a calibration result stores to rebuild a URDF robot exactly.
 
 use crate::error::{KinematicsError, Result};
 use crate::robot::{FramePose, JointType, Robot, UrdfChainSpec, UrdfJointSpec};
 
+mod form;
 mod new;
 mod write;
 
+pub use form::{parse_link_form, to_link_form, LINK_FORM};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 pub use new::to_urdf;
 pub use write::write;
@@ -318,10 +323,11 @@ fn axis_frame(axis: [f64; 3]) -> Isometry3<f64> {
 }
 
 /// `[x, y, z, roll, pitch, yaw]` of an isometry (URDF rpy).
+/// `[x, y, z, roll, pitch, yaw]` of an isometry (yaw first, then pitch and roll from the rest: accurate for every
+/// rotation, also at pitch = ±π/2 where a direct read of the three angles from the matrix loses them).
 fn placement(t: &Isometry3<f64>) -> [f64; 6] {
-    let (r, p, y) = t.rotation.euler_angles();
-    let v = t.translation.vector;
-    [v.x, v.y, v.z, r, p, y]
+    let f = crate::robot::frame_pose(t);
+    [f.x, f.y, f.z, f.rx, f.ry, f.rz]
 }
 
 fn from_placement(p: [f64; 6]) -> Isometry3<f64> {
