@@ -550,7 +550,8 @@ class IkBatch:
         """(n,) solutions written per pose."""
     @property
     def flags(self) -> npt.NDArray[np.uint8]:
-        """(n, k) bits 0–2 configuration, 8 singular, 16 no configuration, 128 empty."""
+        """(n, k) bits 0–2 configuration, 8 singular, 16 no configuration, 32 through the joint-error layer,
+        128 empty."""
     @property
     def status(self) -> list[str]:
         """Per pose: solved, truncated, unreachable, outside_limits, singular, not_converged or error."""
@@ -560,6 +561,10 @@ class IkBatch:
     @property
     def method(self) -> str:
         """closed_form, seeded_numerical or numerical."""
+    @property
+    def joint_errors(self) -> bool:
+        """Whether the robot's joint-error layer (compliance) is active: solved for the effective joint values,
+        the layer inverted for the readings."""
 
 def ik(
     robot: Robot,

@@ -80,7 +80,8 @@ fn perturbed_kr6_round_trips() {
     for m in 0..models {
         let mut v = nominal.values();
         for (k, p) in nominal.parameters().iter().enumerate() {
-            if p.name.ends_with(".gain") {
+            // geometry only: the compliances `jN.c` (joint errors) are tests/ik_joint_errors.rs's
+            if p.name.ends_with(".gain") || p.name.ends_with(".c") {
                 continue;
             }
             // 0.5 mm for lengths, 0.5 mrad for angles

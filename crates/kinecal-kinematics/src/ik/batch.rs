@@ -9,6 +9,9 @@ use crate::error::shape;
 pub const FLAG_SINGULAR: u8 = 8;
 /// The solution has no configuration flags (numerical solution from a given seed).
 pub const FLAG_NO_CONFIGURATION: u8 = 16;
+/// The solution went through the joint-error layer (compliance, ...): solved for the effective joint values, the
+/// readings found by inverting the layer and checked by the full forward kinematics.
+pub const FLAG_JOINT_ERRORS: u8 = 32;
 /// The slot holds no solution (its joint values are NaN).
 pub const FLAG_EMPTY: u8 = 128;
 
@@ -37,8 +40,8 @@ pub struct BatchOutput {
     pub q: Vec<f64>,
     /// Solutions per pose (`n`).
     pub counts: Vec<usize>,
-    /// `n × max_solutions` flag bytes: configuration index | [`FLAG_SINGULAR`] | [`FLAG_NO_CONFIGURATION`], or
-    /// [`FLAG_EMPTY`].
+    /// `n × max_solutions` flag bytes: configuration index | [`FLAG_SINGULAR`] | [`FLAG_NO_CONFIGURATION`] |
+    /// [`FLAG_JOINT_ERRORS`], or [`FLAG_EMPTY`].
     pub flags: Vec<u8>,
     /// Per pose.
     pub status: Vec<PoseStatus>,
@@ -153,7 +156,12 @@ where
                     fi[s] = match info.configuration {
                         Some(c) => c.index(),
                         None => FLAG_NO_CONFIGURATION,
-                    } | if info.singular { FLAG_SINGULAR } else { 0 };
+                    } | if info.singular { FLAG_SINGULAR } else { 0 }
+                        | if info.joint_errors.is_some() {
+                            FLAG_JOINT_ERRORS
+                        } else {
+                            0
+                        };
                 }
                 counts[i] = k;
                 status[i] = if found > max_solutions {

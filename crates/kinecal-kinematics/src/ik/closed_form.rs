@@ -431,6 +431,7 @@ impl ClosedForm {
                 singular: r.singular,
                 iterations: 0,
                 residual: None,
+                joint_errors: None,
             };
             let mut q = [0.0; 6];
             let mut ok = true;
@@ -706,7 +707,7 @@ fn angles(raw: &RawSet) -> [[f64; 6]; 8] {
 }
 
 /// Every combination of the per-joint turns.
-fn push_combinations(turns: &[Vec<f64>; 6], info: SolutionInfo, out: &mut Solutions) {
+pub(crate) fn push_combinations(turns: &[Vec<f64>; 6], info: SolutionInfo, out: &mut Solutions) {
     let mut idx = [0usize; 6];
     loop {
         let q: [f64; 6] = std::array::from_fn(|j| turns[j][idx[j]]);

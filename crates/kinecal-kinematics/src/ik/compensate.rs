@@ -5,9 +5,15 @@
 //!
 //! A controller given the fake target computes IK_nominal(fake) on the same branch and so commands exactly the
 //! calibrated joints; the real robot then lands on the desired pose up to the calibrated model's own error.
+//!
+//! Both models are evaluated with their joint-error layers (compliance under gravity with the payload, ...): the
+//! calibrated joints are readings whose deflected configuration reaches the desired pose (inverse kinematics
+//! inverts the layer, see [`super::IkSolver`]), and a fake target is the nominal model's full forward kinematics of
+//! them (its own layer included when it has one), so that the controller's inverse kinematics of it returns them.
 
 use super::batch::targets_from_rows;
 use super::error::{invalid_option, IkError, IkResult};
+use super::joint_errors::{check_directions, effective};
 use super::solver::{IkOptions, IkSolver};
 use super::{program_fk, Configuration, Solutions, Target};
 use crate::error::shape;
@@ -142,9 +148,9 @@ impl Compensation {
 /// behaves like `calibrated` (same structure: `calibrated` is `nominal` with identified values).
 ///
 /// `approach` (optional, `n × J`, each −1, 0 or +1) is the approach direction of every joint at every target, for
-/// direction-dependent joint terms (backlash): it is validated, and reserved for such terms — the current models
-/// have none, so it does not change the result yet. Without it, the sequence order of `targets` defines the
-/// directions once such terms exist ([`Selection::Sequence`]).
+/// direction-dependent joint terms (backlash): it is handed to the joint-error layer of both models (inverse
+/// kinematics of the calibrated model, forward kinematics of the nominal one). Joint compliance does not depend
+/// on it.
 ///
 /// # Errors
 /// Shape errors (`targets`, `approach`, selection lengths), [`IkError::InvalidTarget`] for a non-rigid target,
@@ -178,17 +184,10 @@ pub fn compensate(
             )
             .into());
         }
-        if let Some(k) = a.iter().position(|&v| v != -1.0 && v != 0.0 && v != 1.0) {
-            return Err(invalid_option(
-                "approach",
-                format!(
-                    "row {}, joint {}: directions are −1, 0 or +1, got {}",
-                    k / nj + 1,
-                    k % nj + 1,
-                    a[k]
-                ),
-            ));
-        }
+        check_directions(a, n, nj).map_err(|e| match e {
+            IkError::InvalidOption { reason, .. } => invalid_option("approach", reason),
+            e => e,
+        })?;
     }
     let mut reference = match &opts.selection {
         Selection::Nearest(r) | Selection::Sequence(r) => {
@@ -216,6 +215,9 @@ pub fn compensate(
     let nom = IkSolver::new(nominal)?;
     let cal = IkSolver::new(calibrated)?;
     let nominal_fk = Program::new(nominal, Span::default(), &[])?;
+    let nominal_values = nominal.values();
+    let nominal_layer = nominal.joint_errors_active(&nominal_values, &[]);
+    let mut q_fake = vec![0.0; nj];
     let mut out = Compensation {
         n_joints: nj,
         joints: vec![f64::NAN; n * nj],
@@ -228,6 +230,9 @@ pub fn compensate(
     let (mut ws_n, mut ws_c) = (nom.workspace(), cal.workspace());
     let (mut sols, mut one) = (Solutions::new(nj), Solutions::new(nj));
     for (i, t) in desired.iter().enumerate() {
+        let dirs = approach.map(|a| &a[i * nj..(i + 1) * nj]);
+        ws_n.set_directions(dirs)?;
+        ws_c.set_directions(dirs)?;
         // The nominal controller's joints for the desired pose (the branch its program would take).
         let q_nom = match &opts.selection {
             Selection::Configuration(c) => {
@@ -267,7 +272,12 @@ pub fn compensate(
                 continue;
             }
         };
-        let fake = program_fk(&nominal_fk, &q_cal)?;
+        // The nominal model's full forward kinematics (its own joint errors too, if it has active ones).
+        q_fake.copy_from_slice(&q_cal);
+        if nominal_layer {
+            effective(nominal, &nominal_values, &q_cal, dirs, &mut q_fake)?;
+        }
+        let fake = program_fk(&nominal_fk, &q_fake)?;
         let fake = Target {
             rotation: fake.r,
             position: fake.p,

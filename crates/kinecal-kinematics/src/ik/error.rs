@@ -61,6 +61,19 @@ pub enum IkError {
         /// Remaining TCP orientation error (rotation angle), radians; 0 for position-only solves.
         orientation_error: f64,
     },
+    /// The readings of a solution could not be found from its effective joint values: the inversion of the
+    /// joint-error layer (compliance, ...) stalled or ran out of iterations (a layer too compliant to invert).
+    #[error(
+        "joint-error layer not inverted after {iterations} iterations: remaining joint error {residual} rad (or m) at joint {joint}"
+    )]
+    JointErrorsNotInverted {
+        /// Evaluations of the joint-error layer made.
+        iterations: usize,
+        /// 1-based joint with the largest remaining error.
+        joint: usize,
+        /// `max_j |effective(q)ⱼ − q_eff*ⱼ|` at the last iterate (rad, or m for a prismatic joint).
+        residual: f64,
+    },
     /// A target pose that is not a rigid transform.
     #[error("`{what}` row {index}: {reason}")]
     InvalidTarget {

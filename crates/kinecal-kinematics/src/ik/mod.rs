@@ -36,6 +36,7 @@ mod chain;
 mod closed_form;
 mod compensate;
 mod error;
+mod joint_errors;
 mod numerical;
 mod numerical_fixed;
 mod probe;
@@ -44,11 +45,14 @@ mod structure;
 
 pub use batch::{
     ik_batch, ik_batch_into, solve_batch_into, targets_from_rows, BatchOutput, PoseStatus,
-    FLAG_EMPTY, FLAG_NO_CONFIGURATION, FLAG_SINGULAR,
+    FLAG_EMPTY, FLAG_JOINT_ERRORS, FLAG_NO_CONFIGURATION, FLAG_SINGULAR,
 };
 pub use closed_form::{ClosedForm, ClosedFormOptions, Turns};
 pub use compensate::{compensate, Compensation, CompensationOptions, Selection};
 pub use error::{IkError, IkResult};
+pub use joint_errors::{
+    invert_joint_errors, Inversion, INVERSION_TOLERANCE, MAX_INVERSION_ITERATIONS,
+};
 pub use numerical::{Mode, Numerical, NumericalOptions, NumericalWorkspace};
 pub use probe::{probe_configurations, ProbeConfiguration, ProbeOptions};
 pub use solver::{IkOptions, IkSolver, Method, SolverWorkspace};
@@ -248,9 +252,13 @@ pub struct SolutionInfo {
     pub singular: bool,
     /// Iterations of the numerical solver (0 for a closed-form solution).
     pub iterations: usize,
-    /// The remaining error where the solver evaluated it (numerical solutions); `None` for closed-form solutions,
-    /// which are exact up to rounding for a model that has the structure.
+    /// The remaining error where the solver evaluated it (numerical solutions, and every solution of a robot with
+    /// joint errors, checked by the full forward kinematics); `None` for closed-form solutions of a robot without
+    /// joint errors, which are exact up to rounding for a model that has the structure.
     pub residual: Option<Residual>,
+    /// For a robot whose joint-error layer is active (compliance, ...): how its inversion went, i.e. how the readings
+    /// were found from the effective joint values the geometry was solved for. `None` without joint errors.
+    pub joint_errors: Option<Inversion>,
 }
 
 /// A reusable set of solutions: joint vectors (`len × n_joints`, flat) and their [`SolutionInfo`].

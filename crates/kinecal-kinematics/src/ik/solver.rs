@@ -1,12 +1,13 @@
 //! One entry point for any model: the closed form when the model has one, otherwise the numerical solver, seeded by
 //! the closed form of the model's nominal values (a calibrated robot) or by given configurations.
 
-use super::chain::JointMap;
-use super::closed_form::{ClosedForm, ClosedFormOptions, Turns};
+use super::chain::{JointMap, LIMIT_SLACK};
+use super::closed_form::{push_combinations, ClosedForm, ClosedFormOptions, Turns};
 use super::error::{IkError, IkResult};
-use super::numerical::{Numerical, NumericalOptions, NumericalWorkspace};
+use super::joint_errors::{check_directions, effective, invert_into, Inversion};
+use super::numerical::{Mode, Numerical, NumericalOptions, NumericalWorkspace};
 use super::structure::StructureTolerance;
-use super::{SolutionInfo, Solutions, Target};
+use super::{program_fk, rotation_vector, Residual, SolutionInfo, Solutions, Target};
 use crate::error::shape;
 use crate::robot::Robot;
 
@@ -50,7 +51,65 @@ pub struct SolverWorkspace {
     seeds: Solutions,
     q: Vec<f64>,
     start: Vec<f64>,
+    /// The joint-error layer: the geometric solutions (effective joint values), their readings, the effective
+    /// values at those readings, the inversion reports, the approach directions and their per-row copies, the
+    /// effective values of given seeds, the turns of each joint.
+    geo: Solutions,
+    lq: Vec<f64>,
+    le: Vec<f64>,
+    rep: Vec<Inversion>,
+    directions: Option<Vec<f64>>,
+    dir_rows: Vec<f64>,
+    eff_seeds: Vec<f64>,
+    turns: [Vec<f64>; 6],
 }
+
+impl SolverWorkspace {
+    /// The direction each joint approached the configuration from (length J, each −1, 0 or +1) for the solves that
+    /// follow, for direction-dependent joint-error terms (backlash); `None` (the default) when unknown. Robots
+    /// without such terms ignore it.
+    ///
+    /// # Errors
+    /// A shape error for a length other than J; [`IkError::InvalidOption`] naming `directions` for another value.
+    pub fn set_directions(&mut self, directions: Option<&[f64]>) -> IkResult<()> {
+        match directions {
+            None => self.directions = None,
+            Some(d) => {
+                check_directions(d, 1, self.q.len())?;
+                self.directions = Some(d.to_vec());
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The directions of [`SolverWorkspace::set_directions`] repeated for `rows` configurations (into `buf`).
+fn direction_rows<'a>(
+    directions: &Option<Vec<f64>>,
+    buf: &'a mut Vec<f64>,
+    rows: usize,
+) -> Option<&'a [f64]> {
+    let d = directions.as_ref()?;
+    buf.clear();
+    for _ in 0..rows {
+        buf.extend_from_slice(d);
+    }
+    Some(buf)
+}
+
+/// The joint-error layer of a robot whose layer is active: what the inversion evaluates, and the reading maps with
+/// the robot's own limits (the geometric solvers get them widened by [`LAYER_MARGIN`]).
+#[derive(Clone, Debug)]
+struct Layer {
+    robot: Robot,
+    values: Vec<f64>,
+    maps: Vec<JointMap>,
+}
+
+/// How far (rad, or m) the limits of the effective joint values are widened for the geometric solvers of a robot
+/// with joint errors, so that every solution whose *reading* is inside the limits is found (deflections are
+/// milliradians); the limits are then applied exactly to the readings.
+const LAYER_MARGIN: f64 = 0.1;
 
 /// The inverse kinematics of one model.
 #[derive(Clone, Debug)]
@@ -58,8 +117,10 @@ pub struct IkSolver {
     method: Method,
     closed: Option<ClosedForm>,
     numerical: Numerical,
-    /// Reading map per joint (revolute joints; prismatic: period ∞).
+    /// Reading map per joint (revolute joints; prismatic: period ∞), with the limits of the geometric solve.
     maps: Vec<JointMap>,
+    /// The joint-error layer, when active at the robot's values (`None`: the geometric solve is the answer).
+    layer: Option<Box<Layer>>,
 }
 
 /// Two solutions closer than this in every joint (modulo turns) are the same.
@@ -115,6 +176,31 @@ impl IkSolver {
 
     fn build(robot: &Robot, seed_model: &Robot) -> IkResult<IkSolver> {
         let numerical = Numerical::new(robot)?;
+        let values = robot.values();
+        let (numerical, layer) = if robot.joint_errors_active(&values, &[]) {
+            let maps = numerical
+                .periods()
+                .iter()
+                .zip(numerical.limits())
+                .map(|(p, l)| JointMap::new(0.0, 1.0, p.unwrap_or(f64::INFINITY), *l))
+                .collect();
+            let wide = numerical
+                .limits()
+                .iter()
+                .map(|l| l.map(|(lo, hi)| (lo - LAYER_MARGIN, hi + LAYER_MARGIN)))
+                .collect();
+            let periods = numerical.periods().to_vec();
+            (
+                Numerical::from_program(numerical.program().clone(), wide, periods)?,
+                Some(Box::new(Layer {
+                    robot: robot.clone(),
+                    values,
+                    maps,
+                })),
+            )
+        } else {
+            (numerical, None)
+        };
         let (method, closed) = match ClosedForm::new(robot) {
             Ok(c) => (Method::ClosedForm, Some(c)),
             Err(IkError::NotApplicable { .. }) => {
@@ -139,7 +225,15 @@ impl IkSolver {
             closed,
             numerical,
             maps,
+            layer,
         })
+    }
+
+    /// Whether the robot's joint-error layer (compliance, ...) is active: solutions are then found for the
+    /// effective joint values, their readings by inverting the layer, and each is checked by the full forward
+    /// kinematics and the limits of the readings ([`SolutionInfo::joint_errors`]).
+    pub fn joint_errors(&self) -> bool {
+        self.layer.is_some()
     }
 
     /// How this solver solves.
@@ -166,6 +260,14 @@ impl IkSolver {
             seeds: Solutions::new(self.n_joints()),
             q: vec![0.0; self.n_joints()],
             start: vec![0.0; self.n_joints()],
+            geo: Solutions::new(self.n_joints()),
+            lq: Vec::new(),
+            le: Vec::new(),
+            rep: Vec::new(),
+            directions: None,
+            dir_rows: Vec::new(),
+            eff_seeds: Vec::new(),
+            turns: Default::default(),
         }
     }
 
@@ -175,6 +277,11 @@ impl IkSolver {
     /// numerical solver converges to from the nominal closed form's branches, with the branch's configuration
     /// flags. [`Method::Numerical`]: the solution from the reference configuration (use
     /// [`IkSolver::solve_from`] with more seeds for more).
+    ///
+    /// With an active joint-error layer ([`IkSolver::joint_errors`]) every method solves the geometry for the
+    /// effective joint values, inverts the layer for the readings (with the directions of
+    /// [`SolverWorkspace::set_directions`]), and keeps the solutions whose full forward kinematics meets the
+    /// numerical tolerances and whose readings are inside the limits (turns as the options ask, on the readings).
     ///
     /// # Errors
     /// [`ClosedForm::solve`]'s errors for the closed form; for the numerical methods
@@ -188,14 +295,26 @@ impl IkSolver {
         out: &mut Solutions,
     ) -> IkResult<usize> {
         match (self.method, &self.closed) {
-            (Method::ClosedForm, Some(c)) => c.solve(target, &opts.closed_form, out),
+            (Method::ClosedForm, Some(c)) => match &self.layer {
+                None => c.solve(target, &opts.closed_form, out),
+                Some(layer) => {
+                    // Turns and limits are the readings' business: one turn per branch here.
+                    let cf = ClosedFormOptions {
+                        limits: false,
+                        turns: Turns::Nearest,
+                        ..opts.closed_form
+                    };
+                    let r = c.solve(target, &cf, out);
+                    self.through_layer(layer, target, opts, true, r, ws, out)
+                }
+            },
             (Method::SeededNumerical, Some(_)) => {
                 self.seeds(target, opts, ws)?;
                 let seeds = std::mem::take(&mut ws.seeds);
                 let order: Vec<usize> = (0..seeds.len()).collect();
                 let r = self.converge(target, &seeds, &order, opts, ws, out, usize::MAX);
                 ws.seeds = seeds;
-                r
+                self.finish(target, opts, r, ws, out)
             }
             _ => {
                 let seed = opts
@@ -257,7 +376,7 @@ impl IkSolver {
                 });
                 let r = self.converge(target, &seeds, &order[..n], &o, ws, out, 1);
                 ws.seeds = seeds;
-                r.map(|_| ())
+                self.finish(target, &o, r, ws, out).map(|_| ())
             }
             Method::Numerical => self.solve_from(target, reference, &o, ws, out).map(|_| ()),
         }
@@ -286,6 +405,22 @@ impl IkSolver {
         }
         let mut s = std::mem::take(&mut ws.seeds);
         s.reset(nj);
+        // With joint errors the seeds (readings) start the geometric solve at their effective values.
+        let seeds = match &self.layer {
+            None => seeds,
+            Some(layer) => {
+                crate::eval::check_joint_values("seed", seeds, |k| {
+                    format!("seed {}, joint {}", k / nj + 1, k % nj + 1)
+                })?;
+                let mut eff = std::mem::take(&mut ws.eff_seeds);
+                eff.resize(seeds.len(), 0.0);
+                let dirs = direction_rows(&ws.directions, &mut ws.dir_rows, seeds.len() / nj);
+                let r = effective(&layer.robot, &layer.values, seeds, dirs, &mut eff);
+                ws.eff_seeds = eff;
+                r?;
+                &ws.eff_seeds[..]
+            }
+        };
         for q in seeds.chunks_exact(nj) {
             s.push(
                 q,
@@ -294,13 +429,178 @@ impl IkSolver {
                     singular: false,
                     iterations: 0,
                     residual: None,
+                    joint_errors: None,
                 },
             );
         }
         let order: Vec<usize> = (0..s.len()).collect();
         let r = self.converge(target, &s, &order, opts, ws, out, usize::MAX);
         ws.seeds = s;
-        r
+        self.finish(target, opts, r, ws, out)
+    }
+
+    /// The geometric result `r` (solutions in `out`) through the joint-error layer, if it is active.
+    fn finish(
+        &self,
+        target: &Target,
+        opts: &IkOptions,
+        r: IkResult<usize>,
+        ws: &mut SolverWorkspace,
+        out: &mut Solutions,
+    ) -> IkResult<usize> {
+        match &self.layer {
+            None => r,
+            Some(layer) => self.through_layer(layer, target, opts, false, r, ws, out),
+        }
+    }
+
+    /// The solutions of the geometry (effective joint values, in `out`) → their readings, by inverting the layer
+    /// for all of them at once; each kept if the inversion converged, the full forward kinematics at the readings
+    /// meets the numerical tolerances, and the readings are inside the limits. `closed`: the geometric solutions
+    /// are closed-form branches without limits, and turns are chosen here as the closed-form options ask
+    /// (nearest to the reference, or all inside the limits); otherwise each reading keeps its turn unless it lies
+    /// outside the limits and a whole turn brings it inside.
+    #[allow(clippy::too_many_arguments)]
+    fn through_layer(
+        &self,
+        layer: &Layer,
+        target: &Target,
+        opts: &IkOptions,
+        closed: bool,
+        r: IkResult<usize>,
+        ws: &mut SolverWorkspace,
+        out: &mut Solutions,
+    ) -> IkResult<usize> {
+        r?;
+        let nj = self.n_joints();
+        std::mem::swap(out, &mut ws.geo);
+        out.reset(nj);
+        let m = ws.geo.len();
+        if m == 0 {
+            return Ok(0);
+        }
+        ws.lq.resize(m * nj, 0.0);
+        ws.rep.resize(
+            m,
+            Inversion {
+                iterations: 0,
+                residual: 0.0,
+                joint: 1,
+                converged: false,
+            },
+        );
+        let mut le = std::mem::take(&mut ws.le);
+        let dirs = direction_rows(&ws.directions, &mut ws.dir_rows, m);
+        let inv = invert_into(
+            &layer.robot,
+            &layer.values,
+            ws.geo.joints(),
+            dirs,
+            &mut ws.lq,
+            &mut le,
+            &mut ws.rep,
+        );
+        ws.le = le;
+        inv?;
+        let reference = opts.closed_form.reference.unwrap_or([0.0; 6]);
+        let limits = opts.closed_form.limits;
+        let mut failure: Option<IkError> = None;
+        let mut violation: Option<(usize, f64, f64, f64)> = None;
+        for i in 0..m {
+            let rep = ws.rep[i];
+            if let Some(e) = rep.error() {
+                failure.get_or_insert(e);
+                continue;
+            }
+            let ginfo = *ws.geo.info(i);
+            let pose = program_fk(self.numerical.program(), &ws.le[i * nj..(i + 1) * nj])?;
+            let dp = (pose.p - target.position).norm();
+            let dr = match opts.numerical.mode {
+                Mode::Position => 0.0,
+                Mode::Pose => rotation_vector(&(pose.r * target.rotation.transpose())).norm(),
+            };
+            if !(dp <= opts.numerical.position_tolerance
+                && dr <= opts.numerical.orientation_tolerance)
+            {
+                failure.get_or_insert(IkError::NotConverged {
+                    iterations: ginfo.iterations,
+                    position_error: dp,
+                    orientation_error: dr,
+                });
+                continue;
+            }
+            let info = SolutionInfo {
+                residual: Some(Residual {
+                    position: dp,
+                    orientation: dr,
+                }),
+                joint_errors: Some(rep),
+                ..ginfo
+            };
+            let q = &mut ws.lq[i * nj..(i + 1) * nj];
+            if closed && opts.closed_form.turns == Turns::All && nj == 6 {
+                let mut ok = true;
+                for (j, t) in ws.turns.iter_mut().enumerate() {
+                    let map = &layer.maps[j];
+                    let m = JointMap::new(0.0, 1.0, map.period, map.limits.filter(|_| limits));
+                    m.all_turns(q[j], reference[j], t);
+                    if t.is_empty() {
+                        violation.get_or_insert_with(|| violation_of(map, q[j], j));
+                        ok = false;
+                        break;
+                    }
+                }
+                if ok {
+                    push_combinations(&ws.turns, info, out);
+                }
+                continue;
+            }
+            let mut ok = true;
+            for j in 0..nj {
+                let map = &layer.maps[j];
+                let near = if closed && j < 6 { reference[j] } else { q[j] };
+                if !limits {
+                    if closed && map.period.is_finite() {
+                        q[j] = map.nearest_within(q[j], near, None).unwrap_or(q[j]);
+                    }
+                    continue;
+                }
+                if map.period.is_finite() {
+                    match map.nearest(q[j], near) {
+                        Some(v) => q[j] = v,
+                        None => ok = false,
+                    }
+                } else if let Some((lo, hi)) = map.limits {
+                    if q[j] < lo - LIMIT_SLACK || q[j] > hi + LIMIT_SLACK {
+                        ok = false;
+                    } else {
+                        q[j] = q[j].clamp(lo, hi);
+                    }
+                }
+                if !ok {
+                    violation.get_or_insert_with(|| violation_of(map, q[j], j));
+                    break;
+                }
+            }
+            if ok && !self.contains(out, q) {
+                out.push(q, info);
+            }
+        }
+        if out.is_empty() {
+            if let Some((joint, value, min, max)) = violation {
+                return Err(IkError::OutsideLimits {
+                    solutions: m,
+                    joint,
+                    value,
+                    min,
+                    max,
+                });
+            }
+            if let Some(e) = failure {
+                return Err(e);
+            }
+        }
+        Ok(out.len())
     }
 
     /// Closed-form branches of the nominal model (no joint limits: a branch just outside them may converge
@@ -327,6 +627,7 @@ impl IkSolver {
                         singular: false,
                         iterations: 0,
                         residual: None,
+                        joint_errors: None,
                     },
                 );
                 Ok(())
@@ -526,6 +827,7 @@ impl IkSolver {
                     singular: sinfo.singular,
                     iterations,
                     residual: Some(residual),
+                    joint_errors: None,
                 },
             );
         }
@@ -546,6 +848,13 @@ impl IkSolver {
             })
         })
     }
+}
+
+/// `(1-based joint, the turn of q nearest to the limits, min, max)` of a reading outside the limits of `map`.
+fn violation_of(map: &JointMap, q: f64, j: usize) -> (usize, f64, f64, f64) {
+    let (v, _) = map.violation(q);
+    let (lo, hi) = map.limits.unwrap_or((v, v));
+    (j + 1, v, lo, hi)
 }
 
 /// Whether `e` has a larger remaining error than `best` (or there is no best yet).
