@@ -1,7 +1,8 @@
 """Compensation for controllers that keep their nominal kinematics: desired TCP poses and a calibration
 → the joints that reach them on the calibrated model (the joint-level correction) and the "fake targets" FK_nominal
 (those joints) to send instead (Geuens et al. 1997). A controller sent a fake target computes the calibrated joints
-on the same branch, so the real robot lands on the desired pose up to the calibrated model's own error.
+on the same branch, so the real robot lands on the desired pose up to the calibrated model's own error. Joint
+compliance under gravity (with the payload) is compensated too: inverse kinematics inverts the joint-error layer.
 """
 
 from __future__ import annotations
@@ -145,10 +146,12 @@ def compensate(
     or, with ``sequence=True``, targets in motion order, each nearest to the previous one's compensated joints (the
     first to ``reference``), or the one with ``configuration`` (index 0–7 or words, :func:`configuration_code`).
 
-    ``approach`` (n, J) of −1, 0 or +1: the direction from which each joint reaches each target, for
-    direction-dependent joint terms such as backlash. It is validated; the current models have no such term, so it
-    does not change the result yet. Without it, such terms will take the directions from the order of the targets
-    (``sequence=True``), the same rule the calibration uses.
+    Both models are evaluated with their joint errors: a calibration with joint compliance (and its payload) gives
+    joints whose *deflected* configuration reaches the desired pose (the inverse kinematics inverts the joint-error
+    layer), and the fake target is the nominal model's full forward kinematics of them.
+
+    ``approach`` (n, J) of −1, 0 or +1: the direction from which each joint reaches each target, handed to the
+    joint-error layers for direction-dependent terms such as backlash (compliance does not depend on it).
 
     Targets that cannot be reached are reported in ``status`` (their rows NaN), never dropped. Batches of 256 targets
     or more (not in sequence) run in parallel, bit-identical to a serial run.

@@ -2,6 +2,11 @@
 three parallel axes (KUKA, ABB, Fanuc, Stäubli, PUMA, Meca500, Universal Robots), Levenberg–Marquardt seeded by that
 closed form for calibrated models, Levenberg–Marquardt from given seeds for any chain.
 
+A robot with joint errors (joint compliance under gravity, with its payload) is solved through its joint-error layer
+by every method: the geometry is solved for the effective joint values, the layer is inverted for the joint readings
+(a fixed-point iteration to 1e-13 rad), and every solution is checked by the full forward kinematics and the joint
+limits of the readings (:data:`FLAG_JOINT_ERRORS`, ``IkResult.joint_errors``).
+
 Poses are (n, 4, 4) homogeneous matrices (or one (4, 4)) of the TCP in the world frame, metres; joints are radians
 (metres for prismatic joints). Batches of 512 poses or more run in parallel on ``RAYON_NUM_THREADS`` threads with the
 interpreter released, bit-identical to a serial run.
@@ -38,6 +43,7 @@ __all__ = [
     "configuration_code",
     "FLAG_SINGULAR",
     "FLAG_NO_CONFIGURATION",
+    "FLAG_JOINT_ERRORS",
     "FLAG_EMPTY",
 ]
 
@@ -47,6 +53,9 @@ F = npt.NDArray[np.float64]
 FLAG_SINGULAR = 8
 #: Flag bit of a solution without configuration flags (a numerical solution from given seeds).
 FLAG_NO_CONFIGURATION = 16
+#: Flag bit of a solution solved through the joint-error layer (compliance): the readings were found by inverting
+#: the layer and checked by the full forward kinematics.
+FLAG_JOINT_ERRORS = 32
 #: Flag of an empty slot (its joints are NaN).
 FLAG_EMPTY = 128
 
@@ -122,13 +131,15 @@ class IkResult:
 
     ``joints`` (n, k, J): k is the largest number of solutions any pose has (at least 1); the slots of a pose past
     ``count[i]`` are NaN. ``flags`` (n, k) are bytes: bits 0–2 the configuration index (1 shoulder back, 2 elbow
-    down, 4 wrist flip), :data:`FLAG_SINGULAR`, :data:`FLAG_NO_CONFIGURATION`, :data:`FLAG_EMPTY`. ``status`` per
+    down, 4 wrist flip), :data:`FLAG_SINGULAR`, :data:`FLAG_NO_CONFIGURATION`, :data:`FLAG_JOINT_ERRORS`,
+    :data:`FLAG_EMPTY`. ``status`` per
     pose is ``"solved"``, ``"truncated"`` (more solutions than ``max_solutions``), or why there is none:
     ``"unreachable"``, ``"outside_limits"``, ``"singular"`` (with ``reject_singular``), ``"not_converged"``; the
-    reason in full is in ``messages``. ``method`` is ``"closed_form"``, ``"seeded_numerical"`` or ``"numerical"``.
+    reason in full is in ``messages``. ``method`` is ``"closed_form"``, ``"seeded_numerical"`` or ``"numerical"``;
+    ``joint_errors`` whether the robot's joint-error layer (compliance) was inverted.
     """
 
-    __slots__ = ("native", "joints", "count", "flags", "status", "messages", "method")
+    __slots__ = ("native", "joints", "count", "flags", "status", "messages", "method", "joint_errors")
 
     native: _core.IkBatch
     joints: F
@@ -137,6 +148,7 @@ class IkResult:
     status: list[str]
     messages: list[str]
     method: str
+    joint_errors: bool
 
     def __init__(self, native: _core.IkBatch) -> None:
         set_ = object.__setattr__
@@ -147,6 +159,7 @@ class IkResult:
         set_(self, "status", native.status)
         set_(self, "messages", native.messages)
         set_(self, "method", native.method)
+        set_(self, "joint_errors", native.joint_errors)
 
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError("IkResult is read-only")

@@ -30,7 +30,8 @@ impl CoreError for IkError {
             IkError::Unreachable { .. }
             | IkError::OutsideLimits { .. }
             | IkError::Singular { .. }
-            | IkError::NotConverged { .. } => Kind::Convergence,
+            | IkError::NotConverged { .. }
+            | IkError::JointErrorsNotInverted { .. } => Kind::Convergence,
             _ => Kind::Data,
         }
     }
@@ -49,7 +50,7 @@ pub(crate) fn error_code(e: &IkError) -> &'static str {
         IkError::Unreachable { .. } => "unreachable",
         IkError::OutsideLimits { .. } => "outside_limits",
         IkError::Singular { .. } => "singular",
-        IkError::NotConverged { .. } => "not_converged",
+        IkError::NotConverged { .. } | IkError::JointErrorsNotInverted { .. } => "not_converged",
         _ => "error",
     }
 }
@@ -266,6 +267,7 @@ pub struct PyIkBatch {
     flags: Py<numpy::PyArray2<u8>>,
     status: Vec<PoseStatus>,
     method: &'static str,
+    joint_errors: bool,
 }
 
 #[pymethods]
@@ -281,7 +283,7 @@ impl PyIkBatch {
         self.count.clone_ref(py)
     }
     /// Flag byte per slot (n, k): bits 0–2 the configuration (1 shoulder back, 2 elbow down, 4 wrist flip), 8
-    /// singular, 16 no configuration known, 128 empty slot.
+    /// singular, 16 no configuration known, 32 solved through the joint-error layer, 128 empty slot.
     #[getter]
     fn flags(&self, py: Python<'_>) -> Py<numpy::PyArray2<u8>> {
         self.flags.clone_ref(py)
@@ -319,6 +321,13 @@ impl PyIkBatch {
     fn method(&self) -> &'static str {
         self.method
     }
+    /// Whether the robot's joint-error layer (compliance under gravity, ...) is active: the geometry was solved for
+    /// the effective joint values and the layer inverted for the readings, each solution checked by the full
+    /// forward kinematics and the limits of the readings.
+    #[getter]
+    fn joint_errors(&self) -> bool {
+        self.joint_errors
+    }
     fn __repr__(&self) -> String {
         let ok = self
             .status
@@ -326,9 +335,10 @@ impl PyIkBatch {
             .filter(|s| !matches!(s, PoseStatus::Failed(_)))
             .count();
         format!(
-            "IkBatch(n={}, solved={ok}, method={:?})",
+            "IkBatch(n={}, solved={ok}, method={:?}, joint_errors={})",
             self.status.len(),
-            self.method
+            self.method,
+            if self.joint_errors { "True" } else { "False" }
         )
     }
 }
@@ -402,7 +412,8 @@ where
 ///
 /// `mode` "all" (every solution) or "near" (the one nearest to `reference`); `method` "auto", "closed_form"
 /// (refused with the reason if the robot has none) or "numerical" (Levenberg–Marquardt from `seeds`, else from
-/// `reference`, else from zeros). Batches of ≥ 512 poses run in parallel on rayon's global pool
+/// `reference`, else from zeros). A robot with active joint errors (compliance) is solved through its joint-error
+/// layer by every method (see `IkSolver`). Batches of ≥ 512 poses run in parallel on rayon's global pool
 /// (`RAYON_NUM_THREADS`), bit-identical to a serial run.
 #[pyfunction]
 #[pyo3(signature = (robot, poses, mode = "all", method = "auto", seed_robot = None, reference = None, seeds = None, position_only = false, limits = true, turns = "nearest", tolerance = (1e-10, 1e-10), max_iterations = 100, max_solutions = None, reject_singular = false, singular_tolerance = 1e-6))]
@@ -567,5 +578,6 @@ pub fn ik(
         flags: frozen(PyArray1::from_vec(py, raw.flags).reshape([n, k])?)?,
         status: raw.status,
         method: raw.method,
+        joint_errors: solver.joint_errors(),
     })
 }

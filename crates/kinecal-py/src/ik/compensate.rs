@@ -159,7 +159,8 @@ fn run(
 /// `selection` "nearest" (the nominal solution nearest to `reference`, (J,) for all targets or (n, J) one per
 /// target; default zeros), "sequence" (targets in motion order, each nearest to the previous one's joints, the
 /// first to `reference`) or "configuration" (the nominal solution with `configuration` flags 0–7). `approach`
-/// (n, J) of −1, 0, +1 is validated and reserved for direction-dependent joint terms. Batches of ≥ 256 targets
+/// (n, J) of −1, 0, +1 is handed to the joint-error layers for direction-dependent joint terms. Both models are
+/// evaluated with their joint errors (compliance under gravity with the payload). Batches of ≥ 256 targets
 /// (not in sequence) run in parallel on rayon's global pool, bit-identical to a serial run.
 #[pyfunction]
 #[pyo3(signature = (nominal, calibrated, poses, approach = None, selection = "nearest", reference = None, configuration = None, limits = true, tolerance = (1e-10, 1e-10), max_iterations = 100))]
