@@ -5,7 +5,11 @@
 //!   axes no longer meet or stay parallel, so no closed form): the one solution nearest to a reference, Levenberg–
 //!   Marquardt seeded by the closed form of the model's ideal structure;
 //! * `calibrated_kr6/all` — the same model, every branch (all eight seeds);
-//! * `calibrated_kr6/from_seed` — the numerical solver alone from a seed 0.01 rad off the solution.
+//! * `calibrated_kr6/from_seed` — the numerical solver alone from a seed 0.01 rad off the solution;
+//! * `compliant_kr6/closed_all`, `compliant_kr6/closed_near` — the nominal KR6 with the joint compliances c2…c6 of
+//!   Icli 2020 Table 5.1 and the 6 kg payload ([`IkSolver`]: closed form of the geometry, then the joint-error
+//!   layer inverted and every solution checked by the full FK); `compliant_kr6/calibrated_near` — the calibrated
+//!   KR6 with those compliances (seeded numerical, then the layer).
 //!
 //! Tolerances 1e-10 m / 1e-10 rad. Throughput is poses per second; time per pose = 1 / throughput.
 //! `cargo bench -p kinecal-kinematics --bench ik`
@@ -134,5 +138,79 @@ fn calibrated(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, closed_form, calibrated);
+/// `robot` with the compliances of Icli 2020 Table 5.1 (10⁻³ °/(N·m) → rad/(N·m)).
+fn compliant(robot: &Robot) -> Robot {
+    let mut v = robot.values();
+    for (name, c) in [
+        ("j2.c", 2.987),
+        ("j3.c", -3.238),
+        ("j4.c", -8.723),
+        ("j5.c", -25.489),
+        ("j6.c", -28.161),
+    ] {
+        let k = robot
+            .parameters()
+            .iter()
+            .position(|p| p.name == name)
+            .unwrap();
+        v[k] = c * 1e-3 * std::f64::consts::PI / 180.0;
+    }
+    robot.with_values(&v).unwrap()
+}
+
+/// Full FK targets (the deflections included).
+fn full_targets(robot: &Robot, q: &[f64]) -> Vec<Target> {
+    let mut e = vec![0.0; q.len()];
+    kinecal_kinematics::eval::effective_joints(robot, &robot.values(), q, &mut e).unwrap();
+    targets(robot, &e)
+}
+
+fn compliant_kr6(c: &mut Criterion) {
+    let nominal = builtin::load("kuka_kr6_r700_sixx").unwrap();
+    let truth = builtin::load("kuka_kr6_r700_sixx_icli2020").unwrap();
+    let opts = IkOptions::default();
+    let mut g = c.benchmark_group("compliant_kr6");
+    g.throughput(Throughput::Elements(N as u64));
+    for (label, robot) in [
+        ("closed", compliant(&nominal)),
+        (
+            "calibrated",
+            compliant(&nominal.with_values(&truth.values()).unwrap()),
+        ),
+    ] {
+        let q = joints(&robot, N, 3);
+        let t = full_targets(&robot, &q);
+        let solver = IkSolver::new(&robot).unwrap();
+        assert!(solver.joint_errors());
+        let mut ws = solver.workspace();
+        let mut sols = Solutions::new(6);
+        if label == "closed" {
+            g.bench_function("closed_all", |b| {
+                b.iter(|| {
+                    let mut n = 0;
+                    for ti in &t {
+                        n += solver
+                            .solve(black_box(ti), &opts, &mut ws, &mut sols)
+                            .unwrap_or(0);
+                    }
+                    n
+                })
+            });
+        }
+        g.bench_function(format!("{label}_near"), |b| {
+            b.iter(|| {
+                let mut ok = 0;
+                for (ti, qi) in t.iter().zip(q.chunks_exact(6)) {
+                    ok += solver
+                        .solve_near(black_box(ti), qi, &opts, &mut ws, &mut sols)
+                        .is_ok() as usize;
+                }
+                ok
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, closed_form, calibrated, compliant_kr6);
 criterion_main!(benches);

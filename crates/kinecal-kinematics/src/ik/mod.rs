@@ -7,10 +7,13 @@
 //!   base and tool frames are handled; other robots are refused with the failing condition
 //!   ([`IkError::NotApplicable`]).
 //! * [`Numerical`] — damped least squares (Levenberg–Marquardt) on a [`Program`]'s forward kinematics and joint
-//!   Jacobian, with joint limits, full pose or position only. It sees a model only through those two evaluations, so
-//!   joint error terms added inside the program later are handled unchanged.
+//!   Jacobian, with joint limits, full pose or position only: the geometry (joint values are the effective ones).
 //! * [`IkSolver`] — the closed form when the model has one, otherwise the numerical solver seeded by the closed
 //!   form of the model's nominal values (a calibrated robot) or by given configurations.
+//!   A robot with active joint errors (compliance under gravity, with its payload) is solved through its
+//!   joint-error layer: the geometry for the effective joint values, then the readings by inverting the layer
+//!   ([`invert_joint_errors`]), each solution checked by the full forward kinematics and by the limits of the
+//!   readings. [`ClosedForm`] and [`Numerical`] alone solve the geometry.
 //! * [`compensate()`] — desired TCP poses → joints on the calibrated model → the targets to send to a controller
 //!   that only knows the nominal model (Geuens et al. 1997's "fake targets"), with per-target displacement.
 //! * [`probe_configurations`] — joint configurations that put the TCP on a point with many tool orientations,

@@ -359,6 +359,29 @@ impl IkSolver {
         }
         match self.method {
             Method::ClosedForm => {
+                // With joint errors, invert the layer for the nearest branch only when its reading is inside the
+                // limits (it is then the nearest solution inside them); otherwise for every branch.
+                if let (Some(layer), Some(c)) = (&self.layer, &self.closed) {
+                    let cf = ClosedFormOptions {
+                        limits: false,
+                        turns: Turns::Nearest,
+                        ..o.closed_form
+                    };
+                    if c.solve(target, &cf, out).is_ok() {
+                        keep_nearest(out, reference);
+                        let one = IkOptions {
+                            closed_form: ClosedFormOptions {
+                                turns: Turns::Nearest,
+                                ..o.closed_form
+                            },
+                            ..o
+                        };
+                        if let Ok(1) = self.through_layer(layer, target, &one, true, Ok(1), ws, out)
+                        {
+                            return Ok(());
+                        }
+                    }
+                }
                 self.solve(target, &o, ws, out)?;
                 keep_nearest(out, reference);
                 Ok(())
