@@ -25,6 +25,12 @@ peers in a Python loop over poses, as their users write it):
 * rtb ``ik_LM random restarts``: rtb's default strategy (random seeds, up to 100 searches);
 * ikpy from q0: ``inverse_kinematics_frame`` with full orientation (scipy least squares), on a subsample.
 
+A third robot, ``compliant``: the calibrated KR6 with Icli's identified joint compliances c2…c6 (Table 5.1) and the
+robot file's 6 kg payload — joint deflections of a few millirad under gravity. Poses are its full FK (deflections
+included) and acceptance uses it too; kinecal solves the geometry and inverts the joint-error layer. The peers have
+no joint-error model (their chains are the geometry), so only kinecal rows are timed; a second ``compliant`` row set
+on the nominal geometry (``compliant nominal``) shows the closed form through the layer.
+
 kinecal runs batches of ≥ 512 poses in parallel on rayon's pool: it is timed in this process (all cores) and, with
 ``--threads1``, reported as measured in a child with ``RAYON_NUM_THREADS=1``.
 
@@ -190,7 +196,7 @@ def bench_robot(label: str, robot: kinecal.Robot, args: argparse.Namespace, rng:
     poses = robot.fk(q)
     q0 = np.clip(q + rng.uniform(-0.2, 0.2, q.shape), lim[:, 0], lim[:, 1])
     rows: list[tuple[str, Callable[[], F], int]] = []
-    if label == "nominal":
+    if label.endswith("nominal"):
         rows.append(("kinecal closed form, all (first)", lambda: kinecal.ik(robot, poses).joints[:, 0], args.n))
     else:
         rows.append(("kinecal all (seeded LM), first", lambda: kinecal.ik(robot, poses).joints[:, 0], args.n))
@@ -208,7 +214,7 @@ def bench_robot(label: str, robot: kinecal.Robot, args: argparse.Namespace, rng:
             args.n,
         )
     )
-    if not args.no_peers:
+    if not args.no_peers and not label.startswith("compliant"):
         ets = rtb_robot(robot)
         check_fk("rtb", lambda x: np.asarray(ets.fkine(x).A), robot, q)
         chain = ikpy_chain(robot)
@@ -223,7 +229,7 @@ def bench_robot(label: str, robot: kinecal.Robot, args: argparse.Namespace, rng:
         out, times = timed(run, args.repeats if count == args.n else 1)
         ok = accepted(robot, out, poses[:count])
         us = [1e6 * t / count for t in times]
-        print(f"  {label:<11} {name:<34} {ok.mean():>7.1%} {min(us):>15.3f} {min(us):>8.3f}–{max(us):<8.3f}")
+        print(f"  {label:<17} {name:<34} {ok.mean():>7.1%} {min(us):>15.3f} {min(us):>8.3f}–{max(us):<8.3f}")
 
 
 def main() -> None:
@@ -249,11 +255,26 @@ def main() -> None:
 
         print(f"# peers: roboticstoolbox-python {rtb.__version__}, ikpy {ikpy.__version__}")
     print(f"# {args.n} poses per robot (ikpy: {args.n_ikpy}); accepted: FK within {POS_TOL} m and {ROT_TOL} rad")
-    print(f"# {'robot':<11} {'solver':<34} {'success':>8} {'µs/pose (best)':>15} {'range':>17}")
+    print(f"# {'robot':<17} {'solver':<34} {'success':>8} {'µs/pose (best)':>15} {'range':>17}")
     nominal = kinecal.Robot.load("kuka_kr6_r700_sixx")
     calibrated = nominal.with_values(kinecal.Robot.load("kuka_kr6_r700_sixx_icli2020").values)
     rng = np.random.default_rng(SEED)
-    for label, robot in (("nominal", nominal), ("calibrated", calibrated)):
+    names = list(calibrated.params)
+    compliances = {"j2.c": 2.987, "j3.c": -3.238, "j4.c": -8.723, "j5.c": -25.489, "j6.c": -28.161}
+
+    def compliant(robot: kinecal.Robot) -> kinecal.Robot:
+        v = robot.values.copy()
+        for name, c in compliances.items():
+            v[names.index(name)] = np.deg2rad(c * 1e-3)  # Icli 2020 Table 5.1, 10⁻³ °/(N·m)
+        return robot.with_values(v)
+
+    robots = (
+        ("nominal", nominal),
+        ("calibrated", calibrated),
+        ("compliant nominal", compliant(nominal)),
+        ("compliant", compliant(calibrated)),
+    )
+    for label, robot in robots:
         bench_robot(label, robot, args, rng)
         sys.stdout.flush()
     if os.environ.get("RAYON_NUM_THREADS") is None:

@@ -139,16 +139,16 @@ class IkResult:
     ``joint_errors`` whether the robot's joint-error layer (compliance) was inverted.
     """
 
-    __slots__ = ("native", "joints", "count", "flags", "status", "messages", "method", "joint_errors")
+    __slots__ = ("native", "joints", "count", "flags", "_status", "_messages", "method", "joint_errors")
 
     native: _core.IkBatch
     joints: F
     count: npt.NDArray[np.int64]
     flags: npt.NDArray[np.uint8]
-    status: list[str]
-    messages: list[str]
     method: str
     joint_errors: bool
+    _status: list[str] | None
+    _messages: list[str] | None
 
     def __init__(self, native: _core.IkBatch) -> None:
         set_ = object.__setattr__
@@ -156,16 +156,35 @@ class IkResult:
         set_(self, "joints", native.joints)
         set_(self, "count", native.count)
         set_(self, "flags", native.flags)
-        set_(self, "status", native.status)
-        set_(self, "messages", native.messages)
+        # status and messages (n Python strings each) are built on first access, not per call
+        set_(self, "_status", None)
+        set_(self, "_messages", None)
         set_(self, "method", native.method)
         set_(self, "joint_errors", native.joint_errors)
 
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError("IkResult is read-only")
 
+    @property
+    def status(self) -> list[str]:
+        """Per pose: ``"solved"``, ``"truncated"`` or why there is no solution (see the class documentation)."""
+        s: list[str] | None = self._status
+        if s is None:
+            s = self.native.status
+            object.__setattr__(self, "_status", s)
+        return s
+
+    @property
+    def messages(self) -> list[str]:
+        """Per pose: ``""`` when solved, the number found when truncated, the reason otherwise."""
+        m: list[str] | None = self._messages
+        if m is None:
+            m = self.native.messages
+            object.__setattr__(self, "_messages", m)
+        return m
+
     def __len__(self) -> int:
-        return len(self.status)
+        return len(self.count)
 
     @property
     def solved(self) -> npt.NDArray[np.bool_]:
