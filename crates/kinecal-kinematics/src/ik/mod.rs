@@ -7,10 +7,13 @@
 //!   base and tool frames are handled; other robots are refused with the failing condition
 //!   ([`IkError::NotApplicable`]).
 //! * [`Numerical`] — damped least squares (Levenberg–Marquardt) on a [`Program`]'s forward kinematics and joint
-//!   Jacobian, with joint limits, full pose or position only. It sees a model only through those two evaluations, so
-//!   joint error terms added inside the program later are handled unchanged.
+//!   Jacobian, with joint limits, full pose or position only: the geometry (joint values are the effective ones).
 //! * [`IkSolver`] — the closed form when the model has one, otherwise the numerical solver seeded by the closed
 //!   form of the model's nominal values (a calibrated robot) or by given configurations.
+//!   A robot with active joint errors (compliance under gravity, with its payload) is solved through its
+//!   joint-error layer: the geometry for the effective joint values, then the readings by inverting the layer
+//!   ([`invert_joint_errors`]), each solution checked by the full forward kinematics and by the limits of the
+//!   readings. [`ClosedForm`] and [`Numerical`] alone solve the geometry.
 //! * [`compensate()`] — desired TCP poses → joints on the calibrated model → the targets to send to a controller
 //!   that only knows the nominal model (Geuens et al. 1997's "fake targets"), with per-target displacement.
 //! * [`probe_configurations`] — joint configurations that put the TCP on a point with many tool orientations,
@@ -36,6 +39,7 @@ mod chain;
 mod closed_form;
 mod compensate;
 mod error;
+mod joint_errors;
 mod numerical;
 mod numerical_fixed;
 mod probe;
@@ -44,11 +48,14 @@ mod structure;
 
 pub use batch::{
     ik_batch, ik_batch_into, solve_batch_into, targets_from_rows, BatchOutput, PoseStatus,
-    FLAG_EMPTY, FLAG_NO_CONFIGURATION, FLAG_SINGULAR,
+    FLAG_EMPTY, FLAG_JOINT_ERRORS, FLAG_NO_CONFIGURATION, FLAG_SINGULAR,
 };
 pub use closed_form::{ClosedForm, ClosedFormOptions, Turns};
 pub use compensate::{compensate, Compensation, CompensationOptions, Selection};
 pub use error::{IkError, IkResult};
+pub use joint_errors::{
+    invert_joint_errors, Inversion, INVERSION_TOLERANCE, MAX_INVERSION_ITERATIONS,
+};
 pub use numerical::{Mode, Numerical, NumericalOptions, NumericalWorkspace};
 pub use probe::{probe_configurations, ProbeConfiguration, ProbeOptions};
 pub use solver::{IkOptions, IkSolver, Method, SolverWorkspace};
@@ -248,9 +255,13 @@ pub struct SolutionInfo {
     pub singular: bool,
     /// Iterations of the numerical solver (0 for a closed-form solution).
     pub iterations: usize,
-    /// The remaining error where the solver evaluated it (numerical solutions); `None` for closed-form solutions,
-    /// which are exact up to rounding for a model that has the structure.
+    /// The remaining error where the solver evaluated it (numerical solutions, and every solution of a robot with
+    /// joint errors, checked by the full forward kinematics); `None` for closed-form solutions of a robot without
+    /// joint errors, which are exact up to rounding for a model that has the structure.
     pub residual: Option<Residual>,
+    /// For a robot whose joint-error layer is active (compliance, ...): how its inversion went, i.e. how the readings
+    /// were found from the effective joint values the geometry was solved for. `None` without joint errors.
+    pub joint_errors: Option<Inversion>,
 }
 
 /// A reusable set of solutions: joint vectors (`len × n_joints`, flat) and their [`SolutionInfo`].
