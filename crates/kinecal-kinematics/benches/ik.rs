@@ -161,7 +161,7 @@ fn compliant(robot: &Robot) -> Robot {
 /// Full FK targets (the deflections included).
 fn full_targets(robot: &Robot, q: &[f64]) -> Vec<Target> {
     let mut e = vec![0.0; q.len()];
-    kinecal_kinematics::eval::effective_joints(robot, &robot.values(), q, &mut e).unwrap();
+    kinecal_kinematics::eval::effective_joints(robot, &robot.values(), q, None, &mut e).unwrap();
     targets(robot, &e)
 }
 

@@ -60,7 +60,7 @@ fn calibrated_geometry() -> Robot {
 
 fn effective(robot: &Robot, q: &[f64]) -> Vec<f64> {
     let mut e = vec![0.0; q.len()];
-    effective_joints(robot, &robot.values(), q, &mut e).unwrap();
+    effective_joints(robot, &robot.values(), q, None, &mut e).unwrap();
     e
 }
 

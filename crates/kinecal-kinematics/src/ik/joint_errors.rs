@@ -114,8 +114,7 @@ pub(crate) fn effective(
     directions: Option<&[f64]>,
     out: &mut [f64],
 ) -> IkResult<()> {
-    let _ = directions;
-    effective_joints(robot, values, q, out)?;
+    effective_joints(robot, values, q, directions, out)?;
     Ok(())
 }
 
