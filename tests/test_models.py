@@ -93,10 +93,47 @@ def test_compliance_in_the_truth_is_found_and_absent_compliance_is_not(robots) -
     compliant = truth.with_parameters({f"j{j}.c": v for j, v in zip(range(2, 7), c, strict=True)})
     data = simulate_positions(compliant, 120, seed=21)
     models = kinecal.stats.default_models(nominal, data)
-    assert list(models) == ["geometric", "geometric + compliance"]
+    assert list(models) == [
+        "geometric",
+        "geometric + compliance",
+        "geometric + compliance + backlash",
+        "geometric + compliance + backlash + periodic",
+    ]
+    periodic = [n for n in models["geometric + compliance + backlash + periodic"] if ".h" in n]
+    assert periodic == [f"j{j}.h{h}{t}" for j in range(1, 7) for h in (1, 2) for t in "sc"]
     assert "j1.c" not in models["geometric + compliance"]
     found = kinecal.compare_models(nominal, data, k=5, sigma=10e-6)
     assert found.recommended == "geometric + compliance", found.summary()
     assert found.model("geometric + compliance").heldout_rms < 0.5 * found.model("geometric").heldout_rms
     none = kinecal.compare_models(nominal, simulate_positions(truth, 120, seed=22), k=5, sigma=10e-6)
     assert none.recommended == "geometric", none.summary()
+
+
+BACKLASH = {1: 2e-4, 2: -3e-4, 3: 1.5e-4, 4: 4e-4, 5: -2e-4, 6: 3e-4}  # rad
+
+
+def test_backlash_in_the_truth_is_found_and_absent_backlash_is_not(robots) -> None:
+    """Default candidates, KR6 with backlash 0.15–0.4 mrad on every joint in the truth (motion order recorded, 20 µm
+    tracker noise): a model with backlash is recommended and it is far better held out; without backlash in the truth
+    (the test above's data kind) the geometric model is recommended."""
+    nominal, truth = robots
+    data = simulate_positions(truth.with_backlash(values=BACKLASH), 120, seed=31, noise=20e-6)
+    found = kinecal.compare_models(nominal, data, k=5, sigma=20e-6)
+    assert "backlash" in found.recommended and "periodic" not in found.recommended, found.summary()
+    rec = found.model(found.recommended)
+    assert rec.heldout_rms < 0.25 * found.model("geometric").heldout_rms, found.summary()
+    assert {f"j{j}.b" for j in range(1, 7)} <= set(rec.free)
+    none = kinecal.compare_models(nominal, simulate_positions(truth, 120, seed=32, noise=20e-6), k=5, sigma=20e-6)
+    assert none.recommended == "geometric", none.summary()
+
+
+def test_periodic_errors_in_the_truth_are_found(robots) -> None:
+    """Periodic errors (once and twice per turn, 0.2–0.4 mrad) in the truth: the recommended model has them."""
+    nominal, truth = robots
+    periodic = truth.with_periodic_errors((1, 2)).with_parameters(
+        {"j1.h1c": 3e-4, "j2.h1s": 4e-4, "j3.h2c": -3e-4, "j5.h2s": 2e-4}
+    )
+    data = simulate_positions(periodic, 120, seed=33, noise=20e-6)
+    found = kinecal.compare_models(nominal, data, k=5, sigma=20e-6)
+    assert "periodic" in found.recommended, found.summary()
+    assert found.model(found.recommended).heldout_rms < 0.5 * found.model("geometric").heldout_rms

@@ -1,0 +1,165 @@
+"""Backlash (direction-dependent joint errors, ``jN.b``) and periodic joint errors (``jN.h{h}s/c``) identified like any
+other parameter (issue 10): recovered within their reported standard errors from a simulated tracker campaign with the
+motion order recorded; the approach directions by one rule everywhere (files, calibration, FK); and the typed errors
+for what a user can get wrong."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import kinecal
+from kinecal import DataError, ModelError, demo
+from kinecal.io.measurements import approach_directions, read_measurements_csv, write_measurements_csv
+from kinecal.simulate import simulate_positions
+
+BACKLASH = {1: 2e-4, 2: -3e-4, 3: 1.5e-4, 4: 4e-4, 5: -2e-4, 6: 3e-4}  # rad
+NOISE = 20e-6  # m, per axis
+
+
+@pytest.fixture(scope="module")
+def robots() -> tuple[kinecal.Robot, kinecal.Robot]:
+    return demo.robots()
+
+
+def _z(result: kinecal.CalibrationResult, truth: dict[str, float]) -> dict[str, float]:
+    x = dict(zip(result.parameter_names, result.x, strict=True))
+    s = dict(zip(result.parameter_names, result.std, strict=True))
+    return {n: (x[n] - v) / s[n] for n, v in truth.items()}
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_backlash_is_recovered_within_its_standard_errors(robots, seed: int) -> None:
+    """KR6 R700 sixx (geometric errors of Icli 2020 Table 5.1) with backlash on every joint, 80 poses measured in
+    order with 20 µm noise: every jN.b within 3 reported standard errors, and the fit is as good as the noise."""
+    nominal, truth = robots
+    data = simulate_positions(truth.with_backlash(values=BACKLASH), 80, seed=seed, noise=NOISE)
+    nb = nominal.with_backlash()
+    r = kinecal.calibrate(nb, data, free=[*nb.identify, "j*.b"], sigma=NOISE)
+    assert r.verdict == "pass" and r.fully_identified
+    z = _z(r, {f"j{j}.b": v for j, v in BACKLASH.items()})
+    assert max(abs(v) for v in z.values()) <= 3.0, z
+    # the standard errors are meaningful: well below the values (the wrist joints, with the shortest lever arms, are
+    # the least determined)
+    s = dict(zip(r.parameter_names, r.std, strict=True))
+    assert all(s[f"j{j}.b"] < 0.35 * abs(v) for j, v in BACKLASH.items()), s
+    # without the backlash terms the same data fit far worse
+    plain = kinecal.calibrate(nominal, data, sigma=NOISE)
+    assert plain.error_after.rms > 3 * r.error_after.rms
+
+
+def test_periodic_errors_are_recovered_within_their_standard_errors(robots) -> None:
+    nominal, truth = robots
+    true = {"j1.h1c": 2e-4, "j2.h1s": 3e-4, "j2.h1c": 0.0, "j3.h2s": 0.0, "j3.h2c": -2e-4, "j1.h1s": 0.0}
+    data = simulate_positions(truth.with_periodic_errors((1, 2)).with_parameters(true), 80, seed=7, noise=NOISE)
+    np_ = nominal.with_periodic_errors((1, 2))
+    r = kinecal.calibrate(np_, data, free=[*np_.identify, *true], sigma=NOISE)
+    assert r.verdict == "pass" and r.fully_identified
+    z = _z(r, true)
+    assert max(abs(v) for v in z.values()) <= 3.0, z
+
+
+def test_directions_follow_the_order_rule_everywhere(robots, tmp_path) -> None:
+    """Simulation, files, FK and calibration take the directions from one rule: rows in order within their set,
+    explicit dir1..dirJ cells overriding it; a CSV round trip keeps the explicit cells."""
+    nominal, truth = robots
+    tb = truth.with_backlash(values=BACKLASH)
+    data = simulate_positions(tb, 30, seed=5, noise=0.0, sets=3, explicit_directions=True)
+    assert data.sets is not None and data.sets[0] == "s1" and data.sets[-1] == "s3"
+    d = approach_directions(tb, data)
+    assert np.array_equal(d, data.directions)
+    assert not d[[0, 10, 20]].any()  # each set starts unknown
+    assert np.array_equal(d[1], np.sign(data.joints[1] - data.joints[0]))
+    # the measured points are the truth evaluated with these directions (noise 0)
+    assert np.allclose(tb.positions(data.joints, directions=d), data.points, atol=1e-12)
+    off = tb.positions(data.joints, directions=np.zeros_like(d))
+    assert np.abs(off - data.points).max() > 1e-5  # and the directions matter
+    # a file with explicit directions, some cells empty: read back, the rule fills the empty ones
+    explicit = d.copy()
+    explicit[5, 2] = np.nan
+    explicit[6, :] = -explicit[6, :]
+    m = kinecal.Measurements("position", data.joints, data.points, sets=data.sets, directions=explicit)
+    path = tmp_path / "dirs.csv"
+    write_measurements_csv(path, m, tb.joint_types)
+    text = path.read_text()
+    assert ",dir1,dir2,dir3,dir4,dir5,dir6\n" in text.splitlines(keepends=True)[0]
+    back = read_measurements_csv(path, tb.joint_types)
+    assert back.directions is not None
+    assert np.array_equal(back.directions, explicit, equal_nan=True)
+    got = approach_directions(tb, back)
+    assert got[5, 2] == d[5, 2] and np.array_equal(got[6], -d[6])
+    # calibration uses them: with the flipped row 6 the truth no longer fits exactly
+    nb = nominal.with_backlash()
+    exact = kinecal.calibrate(nb, data, free=[*nb.identify, "j*.b"])
+    flipped = kinecal.calibrate(nb, back, free=[*nb.identify, "j*.b"])
+    assert exact.error_after.rms < 1e-9 < flipped.error_after.rms
+
+
+def test_terms_survive_the_robot_file_and_the_result_json(robots, tmp_path) -> None:
+    nominal, truth = robots
+    data = simulate_positions(truth.with_backlash(values=BACKLASH).with_periodic_errors((2,)), 80, seed=9)
+    nb = nominal.with_backlash().with_periodic_errors((2,), joints=[2, 3])
+    r = kinecal.calibrate(nb, data, free=[*nb.identify, "j*.b", "j2.h2*"], sigma=10e-6)
+    text = r.robot.to_toml()
+    assert "backlash = " in text and "harmonics = [2]" in text
+    back = kinecal.Robot.from_toml_str(text)
+    assert back.parameter_names == r.robot.parameter_names
+    assert np.allclose(back.values, r.robot.values, rtol=1e-12, atol=1e-15)
+    path = tmp_path / "r.json"
+    r.save_json(path)
+    saved = kinecal.load_result(path)
+    assert saved.robot.parameter_names == r.robot.parameter_names
+    assert np.allclose(saved.robot.values, r.robot.values, rtol=1e-12, atol=1e-15)
+    doc = json.loads(path.read_text())
+    assert "j4.b" in json.dumps(doc)
+
+
+def test_bad_input_is_a_typed_error(robots, tmp_path) -> None:
+    nominal, _ = robots
+    # harmonics on a prismatic joint: named
+    toml = """links = 2
+convention = "mdh"
+[units]
+length = "mm"
+angle = "deg"
+[[joints]]
+a = 0
+alpha = 0
+d = 100
+theta = 0
+[[joints]]
+type = "prismatic"
+a = 300
+alpha = 90
+d = 0
+theta = 0
+[identify]
+"""
+    lin = kinecal.Robot.from_toml_str(toml, "lin.toml")
+    with pytest.raises(ModelError, match=r"j2\.harmonics.*joint 2 is prismatic"):
+        lin.with_periodic_errors((1,), joints=[2])
+    assert "j1.h1s" in lin.with_periodic_errors((1,)).parameter_names  # default: revolute joints only
+    with pytest.raises(kinecal.KinecalError, match=r"joints\[2\]\.harmonics.*prismatic"):
+        kinecal.Robot.from_toml_str(toml.replace("theta = 0\n[identify]", "theta = 0\nharmonics = [1]\n[identify]"))
+    # a non-zero or free backlash without directions: named
+    nb = nominal.with_backlash(values={2: 1e-4})
+    with pytest.raises(ModelError, match="`directions`"):
+        nb.positions(np.zeros(6))
+    with pytest.raises(ModelError, match="`directions`"):
+        nominal.with_backlash().identification_jacobian(np.zeros((2, 6)), ["j2.b"])
+    with pytest.raises(kinecal.KinecalError, match="directions"):
+        nb.positions(np.zeros(6), directions=np.full(6, 2.0))
+    # a malformed direction cell: file, line, column
+    path = tmp_path / "bad.csv"
+    rows = ["q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm,dir1,dir2,dir3,dir4,dir5,dir6"]
+    rows += ["0,-90,90,0,0,0,500,0,600,1,-1,0,,1,1", "1,-90,90,0,0,0,500,9,600,1,x,0,1,1,1"]
+    path.write_text("\n".join(rows) + "\n")
+    with pytest.raises(DataError, match=r"bad\.csv:3: column 11 `dir2`.*-1, 0 or \+1.*'x'"):
+        read_measurements_csv(path, nominal.joint_types)
+    path.write_text("q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm,dir1\n0,0,0,0,0,0,1,2,3,1\n")
+    with pytest.raises(DataError, match="missing dir2"):
+        read_measurements_csv(path, nominal.joint_types)
+    with pytest.raises(DataError, match="harmonics"):
+        nominal.with_periodic_errors(())
