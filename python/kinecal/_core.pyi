@@ -59,6 +59,7 @@ __all__ = [
     "design_indices",
     "detmax",
     "random_selection",
+    "approach_directions",
 ]
 
 __version__: str
@@ -114,6 +115,10 @@ class Robot:
     @property
     def joint_types(self) -> list[str]: ...
     @property
+    def link_joint_types(self) -> list[str]:
+        """Joint type of every link (moving and fixed), link order."""
+
+    @property
     def joint_limits(self) -> _F:
         """(J, 2), NaN where unknown."""
 
@@ -138,6 +143,16 @@ class Robot:
     def with_payload(self, mass: float | None, com: list[float] | None) -> Robot:
         """Another payload (mass kg, com (x, y, z) m in the flange frame); both None: none."""
 
+    def with_joint_terms(self, backlash: list[float | None], harmonics: list[list[tuple[int, float, float]]]) -> Robot:
+        """Backlash jN.b (rad, m for prismatic; None: no term) and harmonics [(h, sin, cos)] (rad) per link."""
+
+    def joint_terms(self) -> tuple[list[float | None], list[list[tuple[int, float, float]]]]:
+        """(backlash per link, [(h, sin, cos)] per link); both empty without such terms."""
+
+    @property
+    def needs_directions(self) -> bool:
+        """Whether evaluating the robot needs approach directions (a non-zero backlash)."""
+
     @property
     def payload(self) -> tuple[float, tuple[float, float, float]] | None: ...
     def gravity_torques(self, joints: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -147,11 +162,11 @@ class Robot:
         """New base/tool frames (x, y, z, rz, ry, rx), SI; None removes one."""
 
     def to_toml(self, length: str = "mm", angle: str = "deg") -> str: ...
-    def fk(self, joints: _F, base: bool = True, tool: bool = True) -> _F:
-        """joints (n, J) -> poses (n, 4, 4)."""
+    def fk(self, joints: _F, base: bool = True, tool: bool = True, directions: _F | None = None) -> _F:
+        """joints (n, J) -> poses (n, 4, 4); directions (n, J) of -1/0/+1 for backlash."""
 
-    def positions(self, joints: _F, base: bool = True, tool: bool = True) -> _F:
-        """joints (n, J) -> positions (n, 3)."""
+    def positions(self, joints: _F, base: bool = True, tool: bool = True, directions: _F | None = None) -> _F:
+        """joints (n, J) -> positions (n, 3); directions (n, J) of -1/0/+1 for backlash."""
 
     @overload
     def identification_jacobian(
@@ -162,6 +177,7 @@ class Robot:
         base: bool = True,
         tool: bool = True,
         poses: Literal[True] = True,
+        directions: _F | None = None,
     ) -> tuple[_F, _F]:
         """joints (n, J) -> (jac (r·n, m), poses (n, 4, 4)), r = 3 (position) or 6 (pose)."""
 
@@ -175,6 +191,7 @@ class Robot:
         tool: bool = True,
         *,
         poses: Literal[False],
+        directions: _F | None = None,
     ) -> tuple[_F, None]:
         """joints (n, J) -> (jac (r·n, m), None): the poses are not computed."""
 
@@ -187,10 +204,11 @@ class Robot:
         base: bool = True,
         tool: bool = True,
         poses: bool = True,
+        directions: _F | None = None,
     ) -> tuple[_F, _F | None]:
         """joints (n, J) -> (jac (r·n, m), poses (n, 4, 4) if ``poses`` else None)."""
 
-    def joint_jacobian(self, joints: _F, base: bool = True, tool: bool = True) -> _F:
+    def joint_jacobian(self, joints: _F, base: bool = True, tool: bool = True, directions: _F | None = None) -> _F:
         """joints (n, J) -> (n, 6, J)."""
 
 def builtin_robots() -> list[tuple[str, str]]:
@@ -493,6 +511,7 @@ def identify(
     max_iterations: int = 100,
     return_jacobian: bool = False,
     repeats: str = "average",
+    directions: _F | None = None,
 ) -> Identification:
     """Identify the robot's parameters from measurement arrays (n rows; points (n, 3) or pairs × 3 for relative
     data; quaternions (n, 4); target_xyz (k, 3); sigma (n,))."""
@@ -515,6 +534,7 @@ def residual_stats(
     distances: list[tuple[int, int, float]] = ...,
     planes: _F | None = None,
     unknown_planes: bool = False,
+    directions: _F | None = None,
 ) -> ResidualStats:
     """Residual statistics of the robot on measurement arrays."""
 
@@ -964,3 +984,13 @@ def detmax(
     poll_interval: float = 0.1,
 ) -> Selection:
     """DETMAX (Mitchell 1974) selection of n candidates."""
+
+def approach_directions(
+    robot: Robot,
+    joints: _F,
+    set_of_row: list[int],
+    explicit: _F | None = None,
+    thresholds: list[float] | None = None,
+) -> _F:
+    """The order rule: joints (n, J), set index per row (empty: one set), explicit (n, J; NaN: not given), thresholds
+    (J,; None: 1e-5 rad / 1e-6 m) -> directions (n, J) of -1/0/+1."""

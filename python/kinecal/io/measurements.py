@@ -8,10 +8,10 @@ One file holds one kind of measurement, chosen by its columns:
 * ``relative``: ``dx_<u>, dy_<u>, dz_<u>`` — the TCP displacement since the previous row of the same ``set``
   (the first row of each set has these cells empty), as in the relative measurements of Hayes 2002.
 
-Joint columns ``q1_deg`` … (units required), optional ``sample`` (unique names), ``set`` and ``point`` (position
-data with several measured points per pose: the point each row measures) columns, an optional
-per-row ``sigma_<u>`` (standard deviation of each position coordinate) and optional approach-direction columns
-``dir1`` … ``dirJ`` (−1, 0 or +1 per joint, empty: by the order rule; for backlash, docs/formats.md). Anything else is an error; nothing is dropped.
+Joint columns ``q1_deg`` … (units required), optional ``sample`` (unique names), ``set`` and ``point`` (position data
+with several measured points per pose: the point each row measures) columns, an optional per-row ``sigma_<u>``
+(standard deviation of each position coordinate) and optional approach-direction columns ``dir1`` … ``dirJ`` (−1, 0 or
++1 per joint, empty: by the order rule; for backlash, docs/formats.md). Anything else is an error; nothing is dropped.
 The file layout, the number grammar and the refusals are those of :mod:`kinecal.io._table` (docs/ingestion.md);
 pandas/polars DataFrames and numpy arrays are read the same way, by their column names.
 """

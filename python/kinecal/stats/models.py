@@ -188,10 +188,10 @@ def compare_models(
     ``models``: ``{name: parameter names or patterns}``; default :func:`default_models` (geometric, then adding
     compliance where the robot has masses, backlash and periodic terms). The candidates are calibrated on
     :func:`candidate_robot` of ``robot`` (its backlash and periodic terms fixed at zero unless freed), with the
-    approach directions of the whole data set (the order rule, docs/formats.md). Each candidate is calibrated ``k`` times on
-    the data without one fold and tested on that fold; the held-out position errors are pooled. The recommendation
-    is the candidate with the fewest parameters whose mean fold error exceeds the best's by less than one standard
-    error of the paired fold differences (the one-standard-error rule). ``options`` go to
+    approach directions of the whole data set (the order rule, docs/formats.md). Each candidate is calibrated ``k``
+    times on the data without one fold and tested on that fold; the held-out position errors are pooled. The
+    recommendation is the candidate with the fewest parameters whose mean fold error exceeds the best's by less than
+    one standard error of the paired fold differences (the one-standard-error rule). ``options`` go to
     :func:`kinecal.calibrate` (e.g. ``sigma``, ``loss``); ``free`` is set by each candidate.
     """
     from ..calibration import calibrate  # here: calibration imports the stats package
