@@ -163,3 +163,50 @@ theta = 0
         read_measurements_csv(path, nominal.joint_types)
     with pytest.raises(DataError, match="harmonics"):
         nominal.with_periodic_errors(())
+
+
+def test_freeing_terms_the_robot_does_not_have_says_how_to_add_them(robots) -> None:
+    nominal, truth = robots
+    data = simulate_positions(truth, 20, seed=1)
+    with pytest.raises(kinecal.UnknownParameterError, match=r"with_backlash\(\).*backlash = 0"):
+        kinecal.calibrate(nominal, data, free=["j*.b"])
+
+
+def test_zero_terms_change_nothing(robots) -> None:
+    """Backlash and periodic terms at zero and fixed: the same calibration, to the last bit of the geometry (the
+    geometric kernels' fast path), and the directions are not needed."""
+    nominal, truth = robots
+    data = simulate_positions(truth, 60, seed=2)
+    a = kinecal.calibrate(nominal, data, sigma=10e-6)
+    nt = nominal.with_backlash().with_periodic_errors((1, 2))
+    b = kinecal.calibrate(nt, data, sigma=10e-6)
+    assert a.free == b.free and np.array_equal(a.x[: len(a.x)], b.x[: len(a.x)])
+    q = data.joints
+    assert np.array_equal(nt.positions(q), nominal.positions(q))
+
+
+def test_repeats_keep_their_direction_and_a_revisit_from_the_other_side_is_no_repeat(robots) -> None:
+    """A pose measured three times in a row keeps its approach direction (the repeats are averaged, the backlash is
+    still recovered exactly); the same pose reached later from the other side is not averaged with it."""
+    nominal, truth = robots
+    tb = truth.with_backlash(values=BACKLASH)
+    base = simulate_positions(tb, 40, seed=12, noise=0.0)
+    rows = [0, 1, 1, 1, *range(2, 40)]
+    q = base.joints[rows]
+    d = tb.approach_directions(q)
+    assert np.array_equal(d[1], d[2]) and np.array_equal(d[2], d[3])
+    m = kinecal.Measurements("position", q, tb.positions(q, directions=d))
+    nb = nominal.with_backlash()
+    r = kinecal.calibrate(nb, m, free=[*nb.identify, "j*.b"])
+    assert r.error_after.rms < 1e-9
+    x = dict(zip(r.parameter_names, r.x, strict=True))
+    assert max(abs(x[f"j{j}.b"] - v) for j, v in BACKLASH.items()) < 1e-9
+    # row 1's pose again at the end, reached from wherever row 39 was: not a repeat for a model with backlash
+    q2 = np.vstack([q, q[1]])
+    d2 = tb.approach_directions(q2)
+    assert not np.array_equal(d2[-1], d2[1])
+    m2 = kinecal.Measurements("position", q2, tb.positions(q2, directions=d2))
+    with pytest.raises(DataError, match=r"repeats=\"keep\""):
+        kinecal.calibrate(nb, m2, free=[*nb.identify, "j*.b"])
+    r2 = kinecal.calibrate(nb, m2, free=[*nb.identify, "j*.b"], repeats="keep")
+    assert r2.error_after.rms < 1e-9

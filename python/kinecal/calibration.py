@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Mapping
 from typing import Any, Literal
 
@@ -285,6 +286,12 @@ def calibrate(
             raise UnknownParameterError(
                 f"{e}. The robot has no base frame: pass frame='unknown' (command line: --frame unknown) to add one "
                 "started from the data, or give the robot a [base] table"
+            ) from None
+        if isinstance(e, UnknownParameterError) and re.search(r"`j[^`]*\.(b|h[^`]*)`", str(e)):
+            raise UnknownParameterError(
+                f"{e}. Backlash (jN.b) and periodic joint errors (jN.h{{h}}s/c) exist only where declared: use "
+                "Robot.with_backlash() / Robot.with_periodic_errors(harmonics=(1, 2)), or `backlash = 0` / "
+                "`harmonics = [1, 2]` on the joints of the robot file"
             ) from None
         hints = [c.message for c in check_units(user_robot, data) if c.level == "fail"]
         if hints and not isinstance(e, DataError):
