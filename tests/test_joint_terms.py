@@ -210,3 +210,25 @@ def test_repeats_keep_their_direction_and_a_revisit_from_the_other_side_is_no_re
         kinecal.calibrate(nb, m2, free=[*nb.identify, "j*.b"])
     r2 = kinecal.calibrate(nb, m2, free=[*nb.identify, "j*.b"], repeats="keep")
     assert r2.error_after.rms < 1e-9
+
+
+def test_several_points_per_pose_share_the_pose_direction(robots) -> None:
+    """Two reflectors measured in every pose (rows with equal joints are one pose): the pose's direction serves both,
+    and the backlash is recovered exactly from noise-free data."""
+    nominal, truth = robots
+    tb = truth.with_backlash(values=BACKLASH)
+    q = simulate_positions(tb, 30, seed=13, noise=0.0).joints
+    qq = np.repeat(q, 2, axis=0)
+    d = tb.approach_directions(qq)
+    assert np.array_equal(d[0::2], d[1::2])
+    offsets = {"A": np.array([0.03, 0.0, 0.0]), "B": np.array([0.0, 0.04, 0.01])}
+    ids = ["A", "B"] * len(q)
+    t = tb.fk(qq, directions=d)
+    o = np.array([offsets[p] for p in ids])
+    pts = np.einsum("nij,nj->ni", t[:, :3, :3], o) + t[:, :3, 3]
+    m = kinecal.Measurements("position", qq, pts, point_ids=ids)
+    nb = nominal.with_backlash()
+    r = kinecal.calibrate(nb, m, free=[*nb.identify, "j*.b"], point_offsets=offsets)
+    x = dict(zip(r.parameter_names, r.x, strict=True))
+    assert r.error_after.rms < 1e-9
+    assert max(abs(x[f"j{j}.b"] - v) for j, v in BACKLASH.items()) < 1e-9
