@@ -22,7 +22,7 @@
 //! in the flange frame).
 
 use super::batch::{identification_jacobian_batch, joint_jacobian_batch};
-use super::joint_terms::Terms;
+use super::joint_terms::{term_columns, Terms};
 use super::joints::check_joints;
 use super::program::Program;
 use super::JacobianKind;
@@ -400,10 +400,14 @@ pub fn joint_error_jacobian_batch(
     }
     if !robot.compliance_active(values, columns) {
         identification_jacobian_batch(program, &q_eff, kind, jac, poses)?;
-        let mut jq = vec![0.0; 6 * nj * n];
-        joint_jacobian_batch(program, &q_eff, &mut jq)?;
         if let Some(t) = &terms {
-            term_columns(robot, t, columns, q, &delta, &jq, rows, jac);
+            let cols = t.columns(robot, columns);
+            if !cols.is_empty() {
+                // the joints' columns, only when a term column or a gain column of a joint with terms is asked for
+                let mut jq = vec![0.0; 6 * nj * n];
+                joint_jacobian_batch(program, &q_eff, &mut jq)?;
+                term_columns(t, &cols, m, q, &delta, &jq, rows, jac);
+            }
         }
         return Ok(());
     }
@@ -505,39 +509,7 @@ pub fn joint_error_jacobian_batch(
         }
     }
     if let Some(t) = &terms {
-        term_columns(robot, t, columns, q, &delta, &jq, rows, jac);
+        term_columns(t, &t.columns(robot, columns), m, q, &delta, &jq, rows, jac);
     }
     Ok(())
-}
-
-/// The backlash and periodic columns and the gain corrections of joints with such terms (`joint_terms.rs`), added
-/// into `jac` (`(rows·n) × m`), from the joint Jacobians `jq` at the effective joints.
-#[allow(clippy::too_many_arguments)]
-fn term_columns(
-    robot: &Robot,
-    t: &Terms<'_>,
-    columns: &[usize],
-    q: &[f64],
-    delta: &[f64],
-    jq: &[f64],
-    rows: usize,
-    jac: &mut [f64],
-) {
-    let nj = robot.n_joints();
-    let m = columns.len();
-    let cols = t.columns(robot, columns);
-    if cols.is_empty() {
-        return;
-    }
-    for (i, (qi, di)) in q.chunks_exact(nj).zip(delta.chunks_exact(nj)).enumerate() {
-        let out = &mut jac[rows * i * m..rows * (i + 1) * m];
-        let jqi = &jq[6 * nj * i..6 * nj * (i + 1)];
-        for &(k, c) in &cols {
-            let (j, f) = t.factor(c, i, qi, di);
-            let f = f / t.gains[j];
-            for r in 0..rows {
-                out[r * m + k] += jqi[r * nj + j] * f;
-            }
-        }
-    }
 }

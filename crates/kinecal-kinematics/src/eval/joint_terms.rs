@@ -152,3 +152,34 @@ impl<'a> Terms<'a> {
         }
     }
 }
+
+/// The backlash and periodic columns and the gain corrections of joints with such terms (`joint_terms.rs`), added
+/// into `jac` (`(rows·n) × m`), from the joint Jacobians `jq` (`n × 6 × J`) at the effective joints; `cols` from
+/// [`Terms::columns`], `delta` the term deflections (`n × J`).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn term_columns(
+    t: &Terms<'_>,
+    cols: &[(usize, TermCol)],
+    m: usize,
+    q: &[f64],
+    delta: &[f64],
+    jq: &[f64],
+    rows: usize,
+    jac: &mut [f64],
+) {
+    let nj = t.gains.len();
+    if cols.is_empty() || nj == 0 {
+        return;
+    }
+    for (i, (qi, di)) in q.chunks_exact(nj).zip(delta.chunks_exact(nj)).enumerate() {
+        let out = &mut jac[rows * i * m..rows * (i + 1) * m];
+        let jqi = &jq[6 * nj * i..6 * nj * (i + 1)];
+        for &(k, c) in cols {
+            let (j, f) = t.factor(c, i, qi, di);
+            let f = f / t.gains[j];
+            for r in 0..rows {
+                out[r * m + k] += jqi[r * nj + j] * f;
+            }
+        }
+    }
+}
