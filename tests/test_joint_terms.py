@@ -13,6 +13,7 @@ import pytest
 import kinecal
 from kinecal import DataError, ModelError, demo
 from kinecal.io.measurements import approach_directions, read_measurements_csv, write_measurements_csv
+from kinecal.cli import main
 from kinecal.simulate import simulate_positions
 
 BACKLASH = {1: 2e-4, 2: -3e-4, 3: 1.5e-4, 4: 4e-4, 5: -2e-4, 6: 3e-4}  # rad
@@ -232,3 +233,32 @@ def test_several_points_per_pose_share_the_pose_direction(robots) -> None:
     x = dict(zip(r.parameter_names, r.x, strict=True))
     assert r.error_after.rms < 1e-9
     assert max(abs(x[f"j{j}.b"] - v) for j, v in BACKLASH.items()) < 1e-9
+
+
+def test_a_calibrated_model_with_backlash_is_recalibrated_and_validated(robots, tmp_path) -> None:
+    """A model whose backlash is non-zero (a calibrated one, saved and loaded) goes through the whole pipeline again:
+    the start, the screens, the fit, the validation and `kinecal validate`."""
+    nominal, truth = robots
+    tb = truth.with_backlash(values=BACKLASH)
+    data = simulate_positions(tb, 80, seed=14, noise=10e-6)
+    valid = simulate_positions(tb, 60, seed=15, noise=10e-6)
+    nb = nominal.with_backlash()
+    first = kinecal.calibrate(nb, data, free=[*nb.identify, "j*.b"], sigma=10e-6)
+    path = tmp_path / "cal.toml"
+    path.write_text(first.robot.to_toml())
+    again = kinecal.Robot.load(path)
+    assert again.has_backlash and abs(again.params["j4.b"] - BACKLASH[4]) < 1e-4
+    second = kinecal.calibrate(again, data, free=[*nb.identify, "j*.b"], sigma=10e-6, validate=valid)
+    assert second.fully_identified and second.error_after.rms < 1.05 * first.error_after.rms
+    v = kinecal.stats.validate(second.robot, valid)
+    assert v.stats_after.norm.rms < 30e-6  # 10 µm per axis: ≈ 17 µm per point
+    saved = tmp_path / "second.json"
+    second.save_json(saved)
+    code = main(["validate", str(saved), str(_csv(valid, again, tmp_path)), "--iso"])
+    assert code in (0, 1)
+
+
+def _csv(m: kinecal.Measurements, robot: kinecal.Robot, tmp_path) -> object:
+    path = tmp_path / "valid.csv"
+    write_measurements_csv(path, m, robot.joint_types)
+    return path

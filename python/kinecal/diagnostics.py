@@ -130,7 +130,7 @@ def check_units(robot: Robot, data: Measurements) -> list[Check]:
         ps = p[take]
         if not np.isfinite(ps).all():
             return out
-        pred = robot.positions(qs)
+        pred = robot.positions(qs, directions=robot.unknown_directions(qs))  # a units screen: geometric
         with np.errstate(all="ignore"):  # absurd values (1e308) only make the ratio meaningless
             spread_m = float(np.sqrt(((ps - ps.mean(0)) ** 2).sum(axis=1).mean()))
             spread_p = float(np.sqrt(((pred - pred.mean(0)) ** 2).sum(axis=1).mean()))

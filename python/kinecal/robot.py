@@ -517,6 +517,14 @@ class Robot:
             out.append(k - 1)
         return out
 
+    def unknown_directions(self, joints: npt.ArrayLike) -> FloatArray | None:
+        """Directions "unknown" (all 0: no backlash term) for ``joints``, or None for a robot without backlash: for
+        screens and starting guesses that are geometric (a backlash of a fraction of a milliradian does not matter to
+        them), never for the fit or a validation."""
+        if not self.has_backlash:
+            return None
+        return np.zeros(np.shape(joints), dtype=float)
+
     @property
     def has_backlash(self) -> bool:
         """Whether the model has backlash parameters ``jN.b`` (then its evaluation takes approach directions)."""

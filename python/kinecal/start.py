@@ -76,9 +76,10 @@ SCREEN_ROWS = 512
 
 def predicted(robot: Robot, joints: F, point_of_row: F | None, offsets: F | None) -> F:
     """The nominal positions of the measured points (the TCP, or each row's point offset on the end frame)."""
+    d = robot.unknown_directions(joints)  # a start: geometric
     if point_of_row is None or offsets is None:
-        return robot.positions(joints)
-    t = robot.fk(joints)
+        return robot.positions(joints, directions=d)
+    t = robot.fk(joints, directions=d)
     o = offsets[point_of_row]
     out: F = np.einsum("nij,nj->ni", t[:, :3, :3], o) + t[:, :3, 3]
     return out
@@ -134,8 +135,9 @@ def plan(
     if frame == "auto" and not (nominal_rms > FAR and reg.rms < nominal_rms / 5):
         return robot, None
     # The registration maps world-frame predictions onto the instrument: compose it with the robot's own base.
-    base_now = robot.fk(np.zeros((1, robot.n_joints)), tool=False)[0] @ np.linalg.inv(
-        robot.fk(np.zeros((1, robot.n_joints)), base=False, tool=False)[0]
+    z = np.zeros((1, robot.n_joints))
+    base_now = robot.fk(z, tool=False, directions=robot.unknown_directions(z))[0] @ np.linalg.inv(
+        robot.fk(z, base=False, tool=False, directions=robot.unknown_directions(z))[0]
     )
     t = np.eye(4)
     t[:3, :3], t[:3, 3] = reg.rotation, reg.translation

@@ -47,7 +47,7 @@ def _tool(text: str | None) -> tuple[float, ...] | None:
 
 def run(args: argparse.Namespace) -> int:
     from ..exceptions import DataError
-    from ..io.measurements import read_measurements_csv, read_targets_csv
+    from ..io.measurements import model_directions, read_measurements_csv, read_targets_csv
     from ..stats import group_by_joints, kfold, pose_characteristics, validate
     from ..stats.errors import table
     from ._progress import progress
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
             f"({imp.reduction_percent:.1f} % lower mean)"
         )
     if args.iso:
-        cmd = model.positions(data.joints)
+        cmd = model.positions(data.joints, directions=model_directions(model, data))
         poses = pose_characteristics(cmd, data.points, group_by_joints(data.joints))
         out["iso9283"] = [p.to_dict() for p in poses]
         if not poses:

@@ -233,7 +233,7 @@ def check_quality(
         checked.append("outliers")
         ok = np.isfinite(data.points).all(axis=1) & np.isfinite(q).all(axis=1)
         idx = np.flatnonzero(ok)
-        pred = robot.positions(q[idx])
+        pred = robot.positions(q[idx], directions=robot.unknown_directions(q[idx]))  # a screen: geometric
         e = _robust_errors(pred, data.points[idx], zlim)
         med = float(np.median(e))
         mad = float(np.median(np.abs(e - med)))
