@@ -12,8 +12,8 @@ import pytest
 
 import kinecal
 from kinecal import DataError, ModelError, demo
-from kinecal.io.measurements import approach_directions, read_measurements_csv, write_measurements_csv
 from kinecal.cli import main
+from kinecal.io.measurements import approach_directions, read_measurements_csv, write_measurements_csv
 from kinecal.simulate import simulate_positions
 
 BACKLASH = {1: 2e-4, 2: -3e-4, 3: 1.5e-4, 4: 4e-4, 5: -2e-4, 6: 3e-4}  # rad
