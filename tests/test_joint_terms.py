@@ -262,3 +262,19 @@ def _csv(m: kinecal.Measurements, robot: kinecal.Robot, tmp_path) -> object:
     path = tmp_path / "valid.csv"
     write_measurements_csv(path, m, robot.joint_types)
     return path
+
+
+def test_parallel_jacobian_batches_take_the_directions_of_their_rows(robots) -> None:
+    """A batch large enough to run in parallel pieces equals the same rows evaluated in small calls, bit for bit:
+    each piece takes the directions of its own rows."""
+    from kinecal.simulate import random_joints
+
+    nominal, _ = robots
+    nb = nominal.with_backlash(values={1: 1e-4, 3: -2e-4}).with_periodic_errors((1,))
+    q = random_joints(nb, 9000, np.random.default_rng(1))
+    d = nb.approach_directions(q)
+    cols = [*nb.identify, "j*.b", "j*.h*"]
+    big = nb.identification_jacobian(q, cols, directions=d)
+    parts = [nb.identification_jacobian(q[i : i + 700], cols, directions=d[i : i + 700]) for i in range(0, 9000, 700)]
+    assert np.array_equal(big, np.vstack(parts))
+    assert np.array_equal(nb.positions(q, directions=d)[4321], nb.positions(q[4321], directions=d[4321]))
