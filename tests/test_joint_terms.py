@@ -277,4 +277,5 @@ def test_parallel_jacobian_batches_take_the_directions_of_their_rows(robots) -> 
     big = nb.identification_jacobian(q, cols, directions=d)
     parts = [nb.identification_jacobian(q[i : i + 700], cols, directions=d[i : i + 700]) for i in range(0, 9000, 700)]
     assert np.array_equal(big, np.vstack(parts))
-    assert np.array_equal(nb.positions(q, directions=d)[4321], nb.positions(q[4321], directions=d[4321]))
+    one = nb.positions(q[4321], directions=d[4321])  # a single row (the scalar kernel: equal to rounding)
+    assert np.allclose(nb.positions(q, directions=d)[4321], one, rtol=0, atol=1e-15)
