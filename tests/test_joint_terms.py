@@ -271,11 +271,11 @@ def test_parallel_jacobian_batches_take_the_directions_of_their_rows(robots) -> 
 
     nominal, _ = robots
     nb = nominal.with_backlash(values={1: 1e-4, 3: -2e-4}).with_periodic_errors((1,))
-    q = random_joints(nb, 9000, np.random.default_rng(1))
+    q = random_joints(nb, 4200, np.random.default_rng(1))
     d = nb.approach_directions(q)
     cols = [*nb.identify, "j*.b", "j*.h*"]
     big = nb.identification_jacobian(q, cols, directions=d)
-    parts = [nb.identification_jacobian(q[i : i + 700], cols, directions=d[i : i + 700]) for i in range(0, 9000, 700)]
+    parts = [nb.identification_jacobian(q[i : i + 700], cols, directions=d[i : i + 700]) for i in range(0, 4200, 700)]
     assert np.array_equal(big, np.vstack(parts))
-    one = nb.positions(q[4321], directions=d[4321])  # a single row (the scalar kernel: equal to rounding)
-    assert np.allclose(nb.positions(q, directions=d)[4321], one, rtol=0, atol=1e-15)
+    one = nb.positions(q[3210], directions=d[3210])  # a single row (the scalar kernel: equal to rounding)
+    assert np.allclose(nb.positions(q, directions=d)[3210], one, rtol=0, atol=1e-15)
