@@ -24,14 +24,15 @@ use std::cell::RefCell;
 const CHUNK: usize = 128;
 /// Chunks per parallel task of the residuals.
 const TASK_CHUNKS: usize = 8;
-/// Measurements per chunk of the normal equations. The joint-error kernel costs 4–5 µs per configuration (20 times
-/// the geometric one, `cargo bench -p kinecal-identify --bench identify -- kernel`), so small chunks keep its
-/// per-call cost below 2 % while a problem of 80 poses still splits into tasks for both cores.
-const GRAM_CHUNK: usize = 32;
-/// Chunks per parallel task of the normal equations: 1 up to [`SMALL`] measurements, then 4 (≈ 0.5 ms of work per
-/// task: the per-task Gram matrices stay few).
+/// Measurements per chunk of the normal equations of small problems (up to [`SMALL`] measurements, one chunk per
+/// task). The joint-error kernel costs 4–5 µs per configuration (20 times the geometric one, `cargo bench -p
+/// kinecal-identify --bench identify -- kernel`), so small chunks keep its per-call cost below 2 % while a problem of
+/// 80 poses still splits into tasks for both cores.
+const GRAM_CHUNK_SMALL: usize = 32;
+/// Measurements per chunk, and chunks per task, of larger problems (fewer kernel calls and Gram products).
+const GRAM_CHUNK: usize = 128;
 const GRAM_TASK_CHUNKS: usize = 4;
-/// Problems up to this many measurements take one chunk per task.
+/// Problems up to this many measurements take small chunks, one per task.
 const SMALL: usize = 1024;
 
 /// The configuration of each measurement: measurement `k` at configuration `k`, or at `config[k]`.
@@ -56,7 +57,7 @@ impl Configs<'_> {
 /// Per-thread scratch space of one chunk (reused between calls; every part is written before it is read).
 #[derive(Default)]
 struct Scratch {
-    /// `[J | r]` of the chunk, column-major, leading dimension `3·GRAM_CHUNK`.
+    /// `[J | r]` of the chunk, column-major, leading dimension 3 × the chunk length.
     a: Vec<f64>,
     /// The kernel's Jacobian, row-major `(rows · configurations) × robot columns`.
     jac: Vec<f64>,
@@ -211,9 +212,12 @@ impl Chain {
         let mc = robot_cols.len();
         let rows = kind.rows();
         let k = k_cols;
-        let ld = 3 * GRAM_CHUNK;
-        let m_meas = r.len() / 3;
-        let task_len = GRAM_CHUNK * if m_meas <= SMALL { 1 } else { GRAM_TASK_CHUNKS };
+        let (chunk, task_len) = if r.len() / 3 <= SMALL {
+            (GRAM_CHUNK_SMALL, GRAM_CHUNK_SMALL)
+        } else {
+            (GRAM_CHUNK, GRAM_CHUNK * GRAM_TASK_CHUNKS)
+        };
+        let ld = 3 * chunk;
         let task = |t: usize, rt: &mut [f64]| -> Result<Mat<f64>> {
             let mut g = Mat::<f64>::zeros(k + 1, k + 1);
             with_scratch(|s| -> Result<()> {
@@ -225,7 +229,7 @@ impl Chain {
                 a.resize(ld * (k + 1), 0.0);
                 let mut c0 = 0;
                 while c0 < mt {
-                    let (k0, k1) = (k0t + c0, k0t + (c0 + GRAM_CHUNK).min(mt));
+                    let (k0, k1) = (k0t + c0, k0t + (c0 + chunk).min(mt));
                     let nrows = 3 * (k1 - k0);
                     let q = gather(self, configs, k0, k1, s);
                     let nl = q.len() / self.robot.n_joints().max(1);
@@ -282,7 +286,7 @@ impl Chain {
                         1.0,
                         Par::Seq,
                     );
-                    c0 += GRAM_CHUNK;
+                    c0 += chunk;
                 }
                 s.a = a;
                 s.jac = jac;
