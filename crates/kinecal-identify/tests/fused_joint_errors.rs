@@ -358,3 +358,38 @@ fn identification_is_the_same_on_both_paths() {
     let model = model.with_sigma(10e-6).unwrap();
     same_identification(&model, &opts);
 }
+
+#[test]
+fn result_does_not_depend_on_the_thread_count() {
+    let (model, v) = points_model(1200, 31, 4, false);
+    let mut x = model
+        .parameters()
+        .iter()
+        .map(|p| p.value)
+        .collect::<Vec<_>>();
+    x[..v.len()].copy_from_slice(&v);
+    let free = free_of(&model);
+    let m = model.n_residuals();
+    let k = free.len();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut r = vec![0.0; m];
+            let mut g = Mat::<f64>::zeros(k + 1, k + 1);
+            model
+                .normal_equations(&x, &free, None, &mut r, g.as_mut())
+                .unwrap();
+            let mut rr = vec![0.0; m];
+            model.residuals(&x, &mut rr).unwrap();
+            (r, g, rr)
+        })
+    };
+    let (r1, g1, rr1) = run(1);
+    let (r3, g3, rr3) = run(3);
+    assert_eq!(r1, r3);
+    assert_eq!(rr1, rr3);
+    assert!(g1 == g3, "Gram matrices differ between 1 and 3 threads");
+}
