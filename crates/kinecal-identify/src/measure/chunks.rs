@@ -24,8 +24,8 @@ use std::cell::RefCell;
 const CHUNK: usize = 128;
 /// Chunks per parallel task of the residuals.
 const TASK_CHUNKS: usize = 8;
-/// Measurements per chunk of the normal equations of small problems (up to [`SMALL`] measurements, one chunk per
-/// task). The joint-error kernel costs 4–5 µs per configuration (20 times the geometric one, `cargo bench -p
+/// Configurations per chunk of the normal equations of small problems (up to [`SMALL`] measurements, one chunk per
+/// task; times the measurements per configuration). The joint-error kernel costs 4–5 µs per configuration (20 times the geometric one, `cargo bench -p
 /// kinecal-identify --bench identify -- kernel`), so small chunks keep its per-call cost below 2 % while a problem of
 /// 80 poses still splits into tasks for both cores.
 const GRAM_CHUNK_SMALL: usize = 32;
@@ -213,7 +213,9 @@ impl Chain {
         let rows = kind.rows();
         let k = k_cols;
         let (chunk, task_len) = if r.len() / 3 <= SMALL {
-            (GRAM_CHUNK_SMALL, GRAM_CHUNK_SMALL)
+            // About GRAM_CHUNK_SMALL configurations per chunk (whole SIMD groups of the kernels).
+            let c = GRAM_CHUNK_SMALL * (r.len() / 3).div_ceil(self.n.max(1)).max(1);
+            (c, c)
         } else {
             (GRAM_CHUNK, GRAM_CHUNK * GRAM_TASK_CHUNKS)
         };
