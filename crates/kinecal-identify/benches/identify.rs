@@ -137,7 +137,7 @@ fn compliance_problem(n: usize, points: usize) -> Box<dyn Model + Send + Sync> {
         }
     }
     let mut qe = vec![0.0; q.len()];
-    kinecal_kinematics::eval::effective_joints(&nominal, &v, &q, &mut qe).unwrap();
+    kinecal_kinematics::eval::effective_joints(&nominal, &v, &q, None, &mut qe).unwrap();
     let prog = Program::with_values(&nominal, &v, Span::default(), &[]).unwrap();
     let mut f = vec![0.0; 16 * n];
     fk_batch(&prog, &qe, &mut f).unwrap();
@@ -291,6 +291,7 @@ fn bench(c: &mut Criterion) {
                 &v,
                 &cols,
                 black_box(&q),
+                None,
                 kinecal_kinematics::JacobianKind::Pose,
                 &mut jac,
                 Some(&mut poses),
@@ -318,7 +319,8 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("kernel/effective_joints/128", |b| {
         b.iter(|| {
-            kinecal_kinematics::eval::effective_joints(&robot, &v, black_box(&q), &mut qe).unwrap()
+            kinecal_kinematics::eval::effective_joints(&robot, &v, black_box(&q), None, &mut qe)
+                .unwrap()
         })
     });
     g.finish();

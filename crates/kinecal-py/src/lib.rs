@@ -59,6 +59,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(urdf::urdf_robot, m)?)?;
     m.add_function(wrap_pyfunction!(urdf::write_urdf, m)?)?;
     m.add_function(wrap_pyfunction!(urdf::robot_to_urdf, m)?)?;
+    m.add_function(wrap_pyfunction!(urdf::robot_to_mdh, m)?)?;
+    m.add_function(wrap_pyfunction!(urdf::urdf_link_form, m)?)?;
+    m.add_function(wrap_pyfunction!(urdf::urdf_link_form_robot, m)?)?;
+    m.add_function(wrap_pyfunction!(urdf::urdf_with_mdh_kinematics, m)?)?;
     m.add_class::<design::PyPool>()?;
     m.add_class::<design::PyIndices>()?;
     m.add_class::<design::PySelection>()?;
@@ -67,5 +71,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(design::design_indices, m)?)?;
     m.add_function(wrap_pyfunction!(design::detmax, m)?)?;
     m.add_function(wrap_pyfunction!(design::random_selection, m)?)?;
+    m.add_function(wrap_pyfunction!(joint_errors::approach_directions, m)?)?;
     Ok(())
 }
