@@ -216,7 +216,7 @@ impl Chain {
         row: impl Fn(usize, &[f64], &[f64], &mut RowsOut<'_>) + Sync,
         row_weights: Option<&[f64]>,
         r: &mut [f64],
-        mut gram: MatMut<'_, f64>,
+        gram: MatMut<'_, f64>,
     ) -> Result<()> {
         let prog = self.program(x, robot_cols)?;
         let values = self.robot_values(x)?;
@@ -309,23 +309,6 @@ impl Chain {
             })?;
             Ok(g)
         };
-        let parts: Vec<Result<Mat<f64>>> = if r.len() <= 3 * task_len {
-            vec![task(0, r)]
-        } else {
-            r.par_chunks_mut(3 * task_len)
-                .enumerate()
-                .map(|(t, rt)| task(t, rt))
-                .collect()
-        };
-        gram.fill(0.0);
-        for p in parts {
-            let p = p?;
-            for j in 0..=k {
-                for i in 0..=k {
-                    gram[(i, j)] += p[(i, j)];
-                }
-            }
-        }
-        Ok(())
+        super::gram::sum_of_tasks(r, 3 * task_len, task, gram)
     }
 }

@@ -32,7 +32,7 @@ impl Chain {
         target: impl Fn(usize, usize) -> f64 + Sync,
         row_weights: Option<&[f64]>,
         r: &mut [f64],
-        mut gram: MatMut<'_, f64>,
+        gram: MatMut<'_, f64>,
     ) -> Result<()> {
         let prog = self.program(x, cols)?;
         let nj = self.robot.n_joints();
@@ -105,24 +105,35 @@ impl Chain {
             CHUNK_BUFFER.with(|b| *b.borrow_mut() = a);
             Ok(g)
         };
-        let n_tasks = self.n.div_ceil(task_len);
-        let parts: Vec<Result<Mat<f64>>> = if n_tasks <= 1 {
-            vec![task(0, r)]
-        } else {
-            r.par_chunks_mut(3 * task_len)
-                .enumerate()
-                .map(|(t, rt)| task(t, rt))
-                .collect()
-        };
-        gram.fill(0.0);
-        for p in parts {
-            let p = p?;
-            for j in 0..=k {
-                for i in 0..=k {
-                    gram[(i, j)] += p[(i, j)];
-                }
+        sum_of_tasks(r, 3 * task_len, task, gram)
+    }
+}
+
+/// Run `task(t, rows)` on consecutive pieces of `r` of `piece` entries (in parallel when there are several) and
+/// write the sum of the Gram matrices they return into `gram`, in task order (the result does not depend on the
+/// number of threads).
+pub(crate) fn sum_of_tasks(
+    r: &mut [f64],
+    piece: usize,
+    task: impl Fn(usize, &mut [f64]) -> Result<Mat<f64>> + Sync,
+    mut gram: MatMut<'_, f64>,
+) -> Result<()> {
+    let parts: Vec<Result<Mat<f64>>> = if r.len() <= piece {
+        vec![task(0, r)]
+    } else {
+        r.par_chunks_mut(piece)
+            .enumerate()
+            .map(|(t, rt)| task(t, rt))
+            .collect()
+    };
+    gram.fill(0.0);
+    for p in parts {
+        let p = p?;
+        for j in 0..p.ncols() {
+            for i in 0..p.nrows() {
+                gram[(i, j)] += p[(i, j)];
             }
         }
-        Ok(())
     }
+    Ok(())
 }
