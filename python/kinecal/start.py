@@ -112,11 +112,11 @@ def plan(
         # Most data sit near their model: decide that on evenly spaced rows before predicting every row (at
         # n = 10 000 the full check costs ~1 ms, a tenth of the calibration). Half the threshold keeps a margin for
         # the sample's scatter.
-        idx = np.linspace(0, n - 1, SCREEN_ROWS).round().astype(np.intp)
+        idx = np.arange(SCREEN_ROWS) * (n - 1) // (SCREEN_ROWS - 1)
         sub_pr = None if point_of_row is None else point_of_row[idx]
-        sub = predicted(robot, joints[idx], sub_pr, offsets)
+        d = predicted(robot, joints[idx], sub_pr, offsets) - measured[idx]
         with np.errstate(all="ignore"):
-            sub_rms = float(np.sqrt(np.mean(np.sum((sub - measured[idx]) ** 2, axis=1))))
+            sub_rms = float(np.sqrt(np.einsum("ij,ij->", d, d) / SCREEN_ROWS))
         if np.isfinite(sub_rms) and sub_rms <= FAR / 2:
             return robot, None
     pred = predicted(robot, joints, point_of_row, offsets)
