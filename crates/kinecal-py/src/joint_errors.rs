@@ -17,17 +17,18 @@ pub(crate) fn effective(
     directions: Option<&[f64]>,
 ) -> Result<Option<Vec<f64>>, KinematicsError> {
     let values = robot.values();
-    if let Some(d) = directions {
-        let nj = robot.n_joints();
-        kinecal_kinematics::eval::check_directions(
-            "directions",
-            d,
-            q.len() / nj.max(1),
-            nj,
-            false,
-        )?;
-    }
     if !robot.joint_errors_active(&values, &[]) {
+        if let Some(d) = directions {
+            // unused by this model, but a malformed array is still refused (the layer checks it when active)
+            let nj = robot.n_joints();
+            kinecal_kinematics::eval::check_directions(
+                "directions",
+                d,
+                q.len() / nj.max(1),
+                nj,
+                false,
+            )?;
+        }
         return Ok(None);
     }
     let mut out = Vec::new();

@@ -104,8 +104,8 @@ pub(crate) fn check_directions(directions: &[f64], n: usize, nj: usize) -> IkRes
     Ok(())
 }
 
-/// The module's one evaluation of the joint-error layer. `directions` is checked by the callers; the layer takes
-/// it once it has direction-dependent terms (backlash), as the argument after `q` of [`effective_joints`].
+/// The module's one evaluation of the joint-error layer ([`effective_joints`], which also checks `directions` and
+/// needs them for a non-zero backlash), with its error as an [`IkError`].
 #[inline]
 pub(crate) fn effective(
     robot: &Robot,

@@ -146,7 +146,8 @@ impl Numerical {
     /// turn periods (`Some(2π/|gain|)` for revolute joints) of its joints.
     ///
     /// # Errors
-    /// [`KinematicsError::ShapeMismatch`] if `limits` or `periods` do not have one entry per joint.
+    /// [`KinematicsError::ShapeMismatch`](crate::KinematicsError::ShapeMismatch) if `limits` or `periods` do not
+    /// have one entry per joint.
     pub fn from_program(
         program: Program,
         limits: Vec<Option<(f64, f64)>>,

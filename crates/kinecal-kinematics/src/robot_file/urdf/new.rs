@@ -13,7 +13,8 @@ use nalgebra::{Isometry3, Vector3};
 /// same kinematics (to rounding).
 ///
 /// # Errors
-/// [`KinematicsError::InvalidModel`] for a joint gain other than 1 (URDF has none).
+/// [`KinematicsError::InvalidModel`](crate::KinematicsError::InvalidModel) for a joint gain other than 1 (URDF has
+/// none).
 pub fn to_urdf(robot: &Robot) -> Result<String> {
     use crate::robot::{Axis, Motion, Source};
     let v = robot.values();

@@ -19,9 +19,10 @@ fn fmt3(v: [f64; 3]) -> String {
 /// rounding, ≤ 1e-12).
 ///
 /// # Errors
-/// As [`parse`] for `original`; [`KinematicsError::InvalidModel`] if `robot` is not this chain (other joint count or
-/// names), has a joint gain other than 1 (URDF has none), or a changed tool with no fixed joint after the last moving
-/// joint to hold it.
+/// As [`parse`](super::parse) for `original`;
+/// [`KinematicsError::InvalidModel`](crate::KinematicsError::InvalidModel) if `robot` is not this chain (other joint
+/// count or names), has a joint gain other than 1 (URDF has none), or a changed tool with no fixed joint after the
+/// last moving joint to hold it.
 pub fn write(
     original: &str,
     path: &str,
