@@ -355,3 +355,20 @@ def test_identification_jacobian_poses_only_on_request() -> None:
     assert none is None
     np.testing.assert_array_equal(jac2, jac)
     np.testing.assert_array_equal(robot.identification_jacobian(q), jac)
+
+
+def test_parameter_table_is_shared_and_its_name_lists_are_copies() -> None:
+    # The table is made once per robot and its names once per table; each read still returns a new list, so a
+    # caller that edits it changes nothing else.
+    robot = kinecal.Robot.load("kuka_kr6_r700_sixx")
+    names = robot.parameter_names
+    expected = list(names)
+    names.append("j9.a")
+    names[0] = "changed"
+    assert robot.parameter_names == expected
+    assert robot.parameters.names == expected
+    assert robot.parameters.names is not robot.parameters.names
+    moved = robot.with_parameters({"j2.a": 0.261})
+    assert moved.parameter_names == expected
+    assert moved.params["j2.a"] == 0.261
+    assert robot.params["j2.a"] != 0.261

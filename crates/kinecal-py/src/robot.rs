@@ -14,6 +14,7 @@ use kinecal_kinematics::robot_file::{self, FileUnits, RobotFile};
 use kinecal_kinematics::{builtin, FramePose, KinematicsError, LinkSpec, Robot, RobotSpec};
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -28,6 +29,8 @@ pub struct PyRobot {
     source: Option<String>,
     /// Where the identify flags come from, in words.
     identify_source: String,
+    /// The parameter table, made on first use (the robot is immutable).
+    table: PyOnceLock<Py<crate::results::PyParameterTable>>,
 }
 
 impl From<RobotFile> for PyRobot {
@@ -37,6 +40,7 @@ impl From<RobotFile> for PyRobot {
             description: f.description,
             source: f.source,
             identify_source: f.identify_source,
+            table: PyOnceLock::new(),
         }
     }
 }
@@ -48,6 +52,7 @@ impl PyRobot {
             description: self.description.clone(),
             source: self.source.clone(),
             identify_source: self.identify_source.clone(),
+            table: PyOnceLock::new(),
         }
     }
 }
@@ -213,6 +218,7 @@ impl PyRobot {
             identify_source: "the default set of a robot built from link arrays (every link's a, alpha, d, theta, \
                               beta)"
                 .into(),
+            table: PyOnceLock::new(),
         })
     }
 
@@ -320,8 +326,14 @@ impl PyRobot {
 
     /// The parameters: names, units, nominal and current values, identify flags.
     #[getter]
-    fn parameters(&self) -> crate::results::PyParameterTable {
-        crate::results::PyParameterTable(self.inner.parameters().to_vec())
+    fn parameters(&self, py: Python<'_>) -> PyResult<Py<crate::results::PyParameterTable>> {
+        let t = self.table.get_or_try_init(py, || {
+            Py::new(
+                py,
+                crate::results::PyParameterTable::new(self.inner.parameters().to_vec()),
+            )
+        })?;
+        Ok(t.clone_ref(py))
     }
 
     /// A copy with new base/tool frames ((x, y, z, rz, ry, rx), SI; None removes a frame).

@@ -17,9 +17,25 @@ fn implausible(what: &str, location: String, value: f64) -> KinematicsError {
     }
 }
 
-/// NaN, ±∞ or beyond [`MAX_JOINT_VALUE`] (NaN compares false, so it is caught by the same test).
+/// Not within ±[`MAX_JOINT_VALUE`]: NaN, ±∞ or too large (NaN compares false, so one comparison catches all).
+#[inline(always)]
 fn out_of_range(x: f64) -> bool {
-    x.is_nan() || x.abs() > MAX_JOINT_VALUE
+    !(x.abs() <= MAX_JOINT_VALUE)
+}
+
+/// Index of the first value out of range. Scans blocks without an early exit inside a block, so the test
+/// vectorises (it runs on every joint array every evaluation sees), and only searches a block that has one.
+fn first_out_of_range(q: &[f64]) -> Option<usize> {
+    const BLOCK: usize = 64;
+    for (b, block) in q.chunks(BLOCK).enumerate() {
+        if block.iter().fold(false, |bad, x| bad | out_of_range(*x)) {
+            return block
+                .iter()
+                .position(|x| out_of_range(*x))
+                .map(|i| b * BLOCK + i);
+        }
+    }
+    None
 }
 
 /// Check joint values named `what` (a seed, a reference configuration, …) for NaN, ±∞ and values beyond
@@ -30,7 +46,7 @@ fn out_of_range(x: f64) -> bool {
 /// # Errors
 /// [`KinematicsError::NonFinite`] or [`KinematicsError::Implausible`] for the first offending value.
 pub fn check_joint_values(what: &str, q: &[f64], location: impl Fn(usize) -> String) -> Result<()> {
-    if let Some(i) = q.iter().position(|x| out_of_range(*x)) {
+    if let Some(i) = first_out_of_range(q) {
         if !q[i].is_finite() {
             return Err(KinematicsError::NonFinite {
                 what: what.into(),
@@ -56,7 +72,7 @@ pub fn check_joints(q: &[f64], n_joints: usize) -> Result<usize> {
             format!("{} values", q.len()),
         ));
     }
-    if let Some(i) = q.iter().position(|x| out_of_range(*x)) {
+    if let Some(i) = first_out_of_range(q) {
         let location = format!("row {}, column {}", i / n_joints + 1, i % n_joints + 1);
         if !q[i].is_finite() {
             return Err(KinematicsError::NonFinite {
@@ -83,7 +99,7 @@ pub(super) fn check_configuration(q: &[f64], n_joints: usize) -> Result<()> {
             format!("{} values", q.len()),
         ));
     }
-    if let Some(i) = q.iter().position(|x| out_of_range(*x)) {
+    if let Some(i) = first_out_of_range(q) {
         let location = format!("joint {}", i + 1);
         if !q[i].is_finite() {
             return Err(KinematicsError::NonFinite {
@@ -95,4 +111,30 @@ pub(super) fn check_configuration(q: &[f64], n_joints: usize) -> Result<()> {
         return Err(implausible("q", location, q[i]));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn first_out_of_range_finds_the_first_bad_value_across_blocks() {
+        let mut q = vec![0.5; 300];
+        assert_eq!(first_out_of_range(&q), None);
+        q[299] = -MAX_JOINT_VALUE; // the limit itself is allowed
+        assert_eq!(first_out_of_range(&q), None);
+        for (i, bad) in [
+            (0, f64::NAN),
+            (63, f64::INFINITY),
+            (64, f64::NEG_INFINITY),
+            (200, 2.0 * MAX_JOINT_VALUE),
+            (299, -1.5 * MAX_JOINT_VALUE),
+        ] {
+            let mut q = vec![0.5; 300];
+            q[i] = bad;
+            q[299.min(i + 7)] = f64::NAN; // a later bad value does not hide the first
+            assert_eq!(first_out_of_range(&q), Some(i), "value {bad} at {i}");
+        }
+        assert_eq!(first_out_of_range(&[]), None);
+    }
 }

@@ -20,14 +20,19 @@ fn check_finite(what: &str, v: f64, location: &str) -> Result<()> {
 }
 
 /// `|v|` within the plausible range of `unit`, or the error naming `what`.
-pub(crate) fn check_plausible(what: &str, v: f64, unit: Unit, location: &str) -> Result<()> {
+pub(crate) fn check_plausible(
+    what: &str,
+    v: f64,
+    unit: Unit,
+    location: impl FnOnce() -> String,
+) -> Result<()> {
     let limit = unit.plausible_limit();
     if v.abs() <= limit {
         Ok(())
     } else {
         Err(KinematicsError::Implausible {
             what: what.to_string(),
-            location: location.to_string(),
+            location: location(),
             value: v,
             limit,
             unit: unit.symbol(),
@@ -92,7 +97,7 @@ impl Builder {
         identify: bool,
     ) -> Result<usize> {
         check_finite(&name, value, location)?;
-        check_plausible(&name, value, unit, location)?;
+        check_plausible(&name, value, unit, || location.to_string())?;
         self.params.push(Parameter {
             name,
             unit,

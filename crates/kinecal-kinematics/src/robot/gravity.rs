@@ -246,12 +246,9 @@ impl Robot {
             }
             if let (true, Some(j)) = (revolute, l.joint) {
                 let v = c.unwrap_or(0.0);
-                super::build::check_plausible(
-                    &name,
-                    v,
-                    Unit::Compliance,
-                    &format!("link {}", i + 1),
-                )?;
+                super::build::check_plausible(&name, v, Unit::Compliance, || {
+                    format!("link {}", i + 1)
+                })?;
                 r.params.push(Parameter {
                     name,
                     unit: Unit::Compliance,

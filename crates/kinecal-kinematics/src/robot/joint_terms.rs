@@ -149,7 +149,7 @@ impl Robot {
                         value: v,
                     });
                 }
-                super::build::check_plausible(&name, v, unit, &format!("link {n}"))?;
+                super::build::check_plausible(&name, v, unit, || format!("link {n}"))?;
                 let identify = self
                     .params
                     .iter()

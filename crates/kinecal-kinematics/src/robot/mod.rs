@@ -199,7 +199,7 @@ impl Robot {
             });
         }
         for (p, &v) in self.params.iter().zip(values) {
-            build::check_plausible(&p.name, v, p.unit, &format!("parameter `{}`", p.name))?;
+            build::check_plausible(&p.name, v, p.unit, || format!("parameter `{}`", p.name))?;
         }
         Ok(())
     }

@@ -71,7 +71,7 @@ fn param(params: &mut Vec<Parameter>, name: String, unit: Unit, v: f64, id: bool
             value: v,
         });
     }
-    check_plausible(&name, v, unit, &format!("parameter `{name}`"))?;
+    check_plausible(&name, v, unit, || format!("parameter `{name}`"))?;
     params.push(Parameter {
         name,
         unit,

@@ -142,7 +142,7 @@ impl PyDeltaRobot {
     /// The parameter table (names, SI units, nominal and current values, identify flags), chain-major.
     #[getter]
     fn parameters(&self) -> PyParameterTable {
-        PyParameterTable(self.inner.parameters())
+        PyParameterTable::new(self.inner.parameters())
     }
 
     /// Indices of the parameters matching names or `*`-patterns (`UnknownParameterError` for one matching
