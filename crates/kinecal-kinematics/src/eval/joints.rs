@@ -17,10 +17,10 @@ fn implausible(what: &str, location: String, value: f64) -> KinematicsError {
     }
 }
 
-/// Not within ±[`MAX_JOINT_VALUE`]: NaN, ±∞ or too large (NaN compares false, so one comparison catches all).
+/// Not within ±[`MAX_JOINT_VALUE`]: NaN, ±∞ or too large (`|`, not `||`: no branch, so block scans vectorise).
 #[inline(always)]
 fn out_of_range(x: f64) -> bool {
-    !(x.abs() <= MAX_JOINT_VALUE)
+    x.is_nan() | (x.abs() > MAX_JOINT_VALUE)
 }
 
 /// Index of the first value out of range. Scans blocks without an early exit inside a block, so the test
