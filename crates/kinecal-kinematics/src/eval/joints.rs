@@ -17,10 +17,13 @@ fn implausible(what: &str, location: String, value: f64) -> KinematicsError {
     }
 }
 
-/// Not within ±[`MAX_JOINT_VALUE`]: NaN, ±∞ or too large (`|`, not `||`: no branch, so block scans vectorise).
+/// Not within ±[`MAX_JOINT_VALUE`]: NaN, ±∞ or too large. One negated comparison on purpose: NaN fails every
+/// comparison, so `!(|x| ≤ limit)` catches it too, and a single compare per value is what lets block scans
+/// vectorise (half the instructions of `is_nan() | (|x| > limit)`, measured).
 #[inline(always)]
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn out_of_range(x: f64) -> bool {
-    x.is_nan() | (x.abs() > MAX_JOINT_VALUE)
+    !(x.abs() <= MAX_JOINT_VALUE)
 }
 
 /// Index of the first value out of range. Scans blocks without an early exit inside a block, so the test
