@@ -279,3 +279,34 @@ def test_parallel_jacobian_batches_take_the_directions_of_their_rows(robots) -> 
     assert np.array_equal(big, np.vstack(parts))
     one = nb.positions(q[3210], directions=d[3210])  # a single row (the scalar kernel: equal to rounding)
     assert np.allclose(nb.positions(q, directions=d)[3210], one, rtol=0, atol=1e-15)
+
+
+def test_cli_adds_and_identifies_backlash_and_periodic_terms_on_a_builtin(robots, tmp_path, capsys) -> None:
+    """`kinecal calibrate ROBOT data.csv --backlash` on data from a truth with backlash, ROBOT a robot file without
+    any backlash: the terms are added, identified (within 3 standard errors) and reported; `--harmonics 1` adds
+    jN.h1s/c on the revolute joints."""
+    import json
+
+    nominal, truth = robots
+    robot = tmp_path / "kr6.toml"
+    nominal.save(robot)
+    data = simulate_positions(truth.with_backlash(values=BACKLASH), 80, seed=21, noise=NOISE)
+    path = _csv(data, truth, tmp_path)
+    out = tmp_path / "r.json"
+    assert main(["calibrate", str(robot), str(path), "--backlash", "--sigma-mm", "0.02", "-o", str(out)]) == 0
+    assert "j4.b" in capsys.readouterr().out
+    params = {p["name"]: p for p in json.loads(out.read_text())["parameters"]}
+    assert {n for n, p in params.items() if p["free"] and n.endswith(".b")} == {f"j{j}.b" for j in range(1, 7)}
+    for j, v in BACKLASH.items():
+        p = params[f"j{j}.b"]
+        assert abs(p["identified"] - v) <= 3 * p["std_error"], (j, p, v)
+    assert kinecal.load_result(out).robot.has_backlash
+    # only some joints, and periodic terms: added and freed by name
+    assert main(["calibrate", str(robot), str(path), "--backlash", "2", "3", "--harmonics", "1", "--json"]) in (
+        0,
+        1,
+    )
+    doc = json.loads(capsys.readouterr().out)
+    free = {p["name"] for p in doc["parameters"] if p["free"]}
+    assert {"j2.b", "j3.b", "j1.h1s", "j6.h1c"} <= free and "j4.b" not in free
+    assert main(["calibrate", str(robot), str(path), "--backlash", "9"]) == 2

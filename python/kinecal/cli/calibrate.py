@@ -55,6 +55,22 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser], common: a
         "with masses (joint compliance jN.c); default: the robot file's [payload]",
     )
     s.add_argument(
+        "--backlash",
+        nargs="*",
+        type=int,
+        metavar="N",
+        help="add a backlash parameter jN.b on joints N (1-based; none given: every moving joint) and identify it; "
+        "the approach directions come from the row order within each set or the dir1…dirJ columns (docs/formats.md)",
+    )
+    s.add_argument(
+        "--harmonics",
+        nargs="+",
+        type=int,
+        metavar="H",
+        help="add periodic joint errors jN.hHs/jN.hHc of harmonics H (e.g. 1 2) on every revolute joint and identify "
+        "them",
+    )
+    s.add_argument(
         "--compare",
         nargs="?",
         type=int,
@@ -88,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
     if args.payload is not None:
         mass, *com = args.payload
         robot = robot.with_payload(mass, [c * 1e-3 for c in com])
+    robot = _with_joint_terms(robot, args.backlash, args.harmonics)
     free = args.free
     comparison = None
     if args.compare is not None:
@@ -132,3 +149,17 @@ def run(args: argparse.Namespace) -> int:
         if not args.json:
             print(f"calibrated robot written to {args.model_out}")
     return 0 if result.success else 1
+
+
+def _with_joint_terms(robot: Robot, backlash: list[int] | None, harmonics: list[int] | None) -> Robot:
+    """The robot with the backlash and periodic terms the options ask for, added to its identify set."""
+    before = set(robot.parameter_names)
+    if backlash is not None:
+        robot = robot.with_backlash(backlash or None)
+    if harmonics is not None:
+        robot = robot.with_periodic_errors(harmonics)
+    added = [n for n in robot.parameter_names if n not in before]
+    if not added:
+        return robot
+    source = f"{robot.identify_source}, and {', '.join(added)} (--backlash, --harmonics)"
+    return robot.with_identify(robot.identify + added, source=source)
