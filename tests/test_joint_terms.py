@@ -171,6 +171,11 @@ def test_freeing_terms_the_robot_does_not_have_says_how_to_add_them(robots) -> N
     data = simulate_positions(truth, 20, seed=1)
     with pytest.raises(kinecal.UnknownParameterError, match=r"with_backlash\(\).*backlash = 0"):
         kinecal.calibrate(nominal, data, free=["j*.b"])
+    # compliance on a robot without masses: says that masses are what is missing
+    ur5 = kinecal.Robot.load("ur5")
+    ur_data = simulate_positions(ur5, 20, seed=2)
+    with pytest.raises(kinecal.UnknownParameterError, match=r"`j2\.c`.*only on a robot with masses.*`mass` and `com`"):
+        kinecal.calibrate(ur5, ur_data, free=[*ur5.identify, "j2.c"])
 
 
 def test_zero_terms_change_nothing(robots) -> None:

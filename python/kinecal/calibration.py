@@ -293,6 +293,16 @@ def calibrate(
                 "Robot.with_backlash() / Robot.with_periodic_errors(harmonics=(1, 2)), or `backlash = 0` / "
                 "`harmonics = [1, 2]` on the joints of the robot file"
             ) from None
+        if (
+            isinstance(e, UnknownParameterError)
+            and re.search(r"`j[^`]*\.c`", str(e))
+            and not any(n.endswith(".c") for n in user_robot.parameter_names)
+        ):
+            raise UnknownParameterError(
+                f"{e}. Joint compliances (jN.c) exist only on a robot with masses: give the links `mass` and `com` "
+                "(and the load a [payload] table) in the robot file (docs/formats.md, 'Masses and joint compliance'), "
+                "e.g. as the built-in kuka_kr6_r700_sixx does"
+            ) from None
         hints = [c.message for c in check_units(user_robot, data) if c.level == "fail"]
         if hints and not isinstance(e, DataError):
             raise type(e)(f"{located}\nLikely cause: {'; '.join(hints)}") from None
