@@ -102,3 +102,19 @@ def test_points_column_in_a_measurement_file(tmp_path) -> None:
     p.write_text(text)
     m = kinecal.read_measurements_csv(p, ["revolute"] * 6)
     assert m.point_ids == ["a", "b", "a"] and m.kind == "position"
+
+
+def test_point_ids_edited_in_place_are_seen_by_the_next_calibration(tracker) -> None:
+    # the point index per row is kept on the data between calibrations; editing the ids must not reuse a stale one
+    nominal, _, data, _, _ = tracker
+    ids = list(data.point_ids)
+    m = kinecal.Measurements("position", data.joints, data.points, point_ids=list(ids))
+    first = calibrate(nominal, m, point_offsets=OFFSETS)
+    again = calibrate(nominal, m, point_offsets=OFFSETS)
+    np.testing.assert_array_equal(first.x, again.x)
+    # rename point a in place: the next calibration sees the new name (and that no offset is given for it)
+    m.point_ids[:] = ["z" if p == "a" else p for p in ids]
+    with pytest.raises(kinecal.DataError, match=r"no offsets given for point\(s\) z"):
+        calibrate(nominal, m, point_offsets=OFFSETS)
+    m.point_ids[:] = ids
+    np.testing.assert_array_equal(calibrate(nominal, m, point_offsets=OFFSETS).x, first.x)

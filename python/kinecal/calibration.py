@@ -46,7 +46,7 @@ def _point_args(data: Measurements, what: str, offsets: Mapping[str, Any] | None
         raise DataError(f"`{what}.point_ids` must have {n} entries (one per row), got {len(data.point_ids)}")
     if data.kind != "position":
         raise DataError(f"`{what}.point_ids`: several points per pose need position data, got {data.kind!r}")
-    names = sorted({str(p) for p in data.point_ids})
+    names, rows, _ = _point_index(data)
     idx = {p: i for i, p in enumerate(names)}
     given = {} if offsets is None else dict(offsets)
     missing = [p for p in names if p not in given]
@@ -64,7 +64,24 @@ def _point_args(data: Measurements, what: str, offsets: Mapping[str, Any] | None
         if a.shape != (3,):
             raise DataError(f"`point_offsets[{p!r}]` must be (x, y, z) in metres, got shape {a.shape}")
         off[idx[p]] = a
-    return {"point_of_row": [idx[str(p)] for p in data.point_ids], "point_names": names, "point_offsets": off}
+    return {"point_of_row": rows, "point_names": names, "point_offsets": off}
+
+
+def _point_index(data: Measurements) -> tuple[list[str], list[int], npt.NDArray[np.intp]]:
+    """The data's point names (sorted) and each row's index into them, as a list and as an array. Kept on the data
+    object with a copy of the ids it was made from (a list edited in place is seen): every calibration of the same
+    data (cross-validation folds, repeated fits) reuses it instead of converting one Python string per row again."""
+    ids = data.point_ids
+    assert ids is not None
+    cached = data.__dict__.get("_point_index")
+    if cached is not None and cached[0] == ids:
+        return cached[1], cached[2], cached[3]
+    names = sorted({str(p) for p in ids})
+    idx = {p: i for i, p in enumerate(names)}
+    rows = [idx[str(p)] for p in ids]
+    arr = np.asarray(rows, dtype=np.intp)
+    data.__dict__["_point_index"] = (list(ids), names, rows, arr)
+    return names, rows, arr
 
 
 def _measurement_args(robot: Robot, data: Measurements, what: str) -> dict[str, Any]:
@@ -359,7 +376,7 @@ def _start(
         )
     start: Start | None = None
     if data.kind in ("position", "pose") and args["joints"].ndim == 2 and len(args["joints"]) >= 3:
-        pr = np.asarray(args["point_of_row"]) if points else None
+        pr = _point_index(data)[2] if points else None
         robot, start = plan(robot, args["joints"], args["points"], frame, pr, args.get("point_offsets"))
     if frame == "unknown" and start is None and data.kind not in ("position", "pose"):
         raise DataError("`frame='unknown'` needs position or pose data with at least three configurations")

@@ -74,7 +74,7 @@ class Start:
 SCREEN_ROWS = 64
 
 
-def predicted(robot: Robot, joints: F, point_of_row: F | None, offsets: F | None) -> F:
+def predicted(robot: Robot, joints: F, point_of_row: npt.NDArray[np.intp] | None, offsets: F | None) -> F:
     """The nominal positions of the measured points (the TCP, or each row's point offset on the end frame)."""
     d = robot.unknown_directions(joints)  # a start: geometric
     if point_of_row is None or offsets is None:
@@ -90,7 +90,7 @@ def plan(
     joints: F,
     measured: F,
     frame: FrameOption,
-    point_of_row: F | None = None,
+    point_of_row: npt.NDArray[np.intp] | None = None,
     offsets: F | None = None,
 ) -> tuple[Robot, Start | None]:
     """The robot to start from and what was done: with ``frame="unknown"`` (or ``"auto"`` when the data are far from
