@@ -194,3 +194,12 @@ def test_relative_measurements_name_what_they_lose() -> None:
         calibrate(nominal, data)
     r = calibrate(nominal, data, free=[n for n in nominal.identify if n not in ("base.x", "base.y", "base.z")])
     assert r.fully_identified and r.error_after.max < 1e-10
+
+
+def test_return_jacobian_is_the_identification_jacobian_at_the_solution() -> None:
+    nominal, ident, _ = demo.datasets()
+    r = kinecal.calibrate(nominal, ident, return_jacobian=True)
+    assert r.jac is not None and r.jac.shape == (3 * len(ident), len(r.free))
+    expected = r.robot.identification_jacobian(ident.joints, r.free)  # columns in chain order, as `free`
+    np.testing.assert_allclose(r.jac, expected, rtol=0, atol=1e-12)
+    assert kinecal.calibrate(nominal, ident).jac is None

@@ -3,9 +3,8 @@
 //! option names.
 
 use crate::errors::{detached, raise, Kind};
-use crate::results::{PyIdentification, PyResidualStats};
+use crate::results::{final_jacobian, PyIdentification, PyResidualStats};
 use crate::robot::PyRobot;
-use faer::Mat;
 use kinecal_identify::measure::{
     average_repeats, build_model, check_values, constraint_notes, group_rows, MeasurementKind,
     MeasurementSet, Sigmas, SocketDistance, REPEAT_RESOLUTION,
@@ -414,23 +413,7 @@ pub fn identify<'py>(
             other => other?,
         };
         let jac = if return_jacobian {
-            let (m, k) = (model.n_residuals(), res.free.len());
-            let mut j = Mat::<f64>::new();
-            j.try_reserve(m, k)
-                .map_err(|_| IdentifyError::OutOfMemory {
-                    what: "the returned Jacobian",
-                    bytes: m.saturating_mul(k).saturating_mul(8),
-                })?;
-            j.resize_with(m, k, |_, _| 0.0);
-            let mut rr = Vec::new();
-            rr.try_reserve_exact(m)
-                .map_err(|_| IdentifyError::OutOfMemory {
-                    what: "residuals",
-                    bytes: m.saturating_mul(8),
-                })?;
-            rr.resize(m, 0.0);
-            model.jacobian(&res.x, &res.free, &mut rr, j.as_mut())?;
-            Some(j)
+            Some(final_jacobian(&*model, &res)?)
         } else {
             None
         };

@@ -10,8 +10,7 @@ use super::robot::PyDeltaRobot;
 use super::{AtRow, Located};
 use crate::errors::{detached, raise, Kind};
 use crate::identify::{parse_loss, parse_method};
-use crate::results::{PyIdentification, PyResidualStats};
-use faer::Mat;
+use crate::results::{final_jacobian, PyIdentification, PyResidualStats};
 use kinecal_delta::calibrate::{
     calibrate_forward, calibrate_implicit, calibrate_semiparametric_then_physical,
 };
@@ -21,9 +20,7 @@ use kinecal_delta::{
     Noise,
 };
 use kinecal_identify::model::{bounds_by_name, select};
-use kinecal_identify::{
-    residual_stats, Identification, IdentifyError, Model, Options, RankThreshold,
-};
+use kinecal_identify::{residual_stats, Options, RankThreshold};
 use pyo3::prelude::*;
 
 #[derive(Clone, Copy, PartialEq)]
@@ -35,27 +32,6 @@ enum Method {
 
 /// `(identification, calibrated robot, semiparametric factors or None)`.
 type Calibrated = (PyIdentification, PyDeltaRobot, Option<PyDeltaFactors>);
-
-/// The final Jacobian of the free parameters at the solution (the rows and weights of `model`).
-fn final_jacobian<M: Model>(model: &M, res: &Identification) -> Result<Mat<f64>, IdentifyError> {
-    let (m, k) = (model.n_residuals(), res.free.len());
-    let mut j = Mat::<f64>::new();
-    j.try_reserve(m, k)
-        .map_err(|_| IdentifyError::OutOfMemory {
-            what: "the returned Jacobian",
-            bytes: m.saturating_mul(k).saturating_mul(8),
-        })?;
-    j.resize_with(m, k, |_, _| 0.0);
-    let mut r = Vec::new();
-    r.try_reserve_exact(m)
-        .map_err(|_| IdentifyError::OutOfMemory {
-            what: "residuals",
-            bytes: m.saturating_mul(8),
-        })?;
-    r.resize(m, 0.0);
-    model.jacobian(&res.x, &res.free, &mut r, j.as_mut())?;
-    Ok(j)
-}
 
 /// The first measurement whose motor angles `robot`'s direct problem cannot solve, as an error naming its row.
 fn first_direct_failure(

@@ -3,7 +3,7 @@
 use super::{array, mat, PyIdentifiability, PyParameterTable, PyResidualStats};
 use faer::Mat;
 use kinecal_identify::measure::Repeats;
-use kinecal_identify::Identification;
+use kinecal_identify::{Identification, IdentifyError, Model};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
@@ -249,4 +249,29 @@ impl PyIdentification {
             self.res.convergence.as_str()
         )
     }
+}
+
+/// The final Jacobian of the free parameters at the solution (the rows and weights of `model`), for results that
+/// return it.
+pub(crate) fn final_jacobian<M: Model + ?Sized>(
+    model: &M,
+    res: &Identification,
+) -> Result<Mat<f64>, IdentifyError> {
+    let (m, k) = (model.n_residuals(), res.free.len());
+    let mut j = Mat::<f64>::new();
+    j.try_reserve(m, k)
+        .map_err(|_| IdentifyError::OutOfMemory {
+            what: "the returned Jacobian",
+            bytes: m.saturating_mul(k).saturating_mul(8),
+        })?;
+    j.resize_with(m, k, |_, _| 0.0);
+    let mut r = Vec::new();
+    r.try_reserve_exact(m)
+        .map_err(|_| IdentifyError::OutOfMemory {
+            what: "residuals",
+            bytes: m.saturating_mul(8),
+        })?;
+    r.resize(m, 0.0);
+    model.jacobian(&res.x, &res.free, &mut r, j.as_mut())?;
+    Ok(j)
 }

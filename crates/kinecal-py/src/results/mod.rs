@@ -8,6 +8,7 @@ mod stats;
 mod table;
 
 pub use analysis::{PyDirection, PyDropped, PyIdentifiability};
+pub(crate) use identification::final_jacobian;
 pub use identification::{PyIdentification, PyRepeats};
 pub use stats::{PyNormStats, PyResidualStats};
 pub use table::PyParameterTable;
