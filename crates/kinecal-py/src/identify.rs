@@ -16,6 +16,7 @@ use kinecal_identify::{
 };
 use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 
 /// The measurement kinds, by name (the one list: files, Python and the engine use it).
 #[pyfunction]
@@ -424,6 +425,7 @@ pub fn identify<'py>(
         jac,
         data_rows: rows,
         repeats: summary,
+        table: PyOnceLock::new(),
     })
 }
 

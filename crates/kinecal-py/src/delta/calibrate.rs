@@ -22,6 +22,7 @@ use kinecal_delta::{
 use kinecal_identify::model::{bounds_by_name, select};
 use kinecal_identify::{residual_stats, Options, RankThreshold};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 
 #[derive(Clone, Copy, PartialEq)]
 enum Method {
@@ -189,6 +190,7 @@ pub fn delta_calibrate(
             jac,
             data_rows: (0..n).collect(),
             repeats: None,
+            table: PyOnceLock::new(),
         },
         calibrated.into(),
         factors.map(PyDeltaFactors),

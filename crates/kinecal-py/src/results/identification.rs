@@ -6,6 +6,7 @@ use kinecal_identify::measure::Repeats;
 use kinecal_identify::{Identification, IdentifyError, Model};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 
 /// The result of an identification (`kinecal.calibrate` wraps it in `CalibrationResult`).
 #[pyclass(name = "Identification", module = "kinecal._core", frozen)]
@@ -14,6 +15,8 @@ pub struct PyIdentification {
     pub(crate) jac: Option<Mat<f64>>,
     pub(crate) data_rows: Vec<usize>,
     pub(crate) repeats: Option<Repeats>,
+    /// The parameter table, made on first use (results are read many times by the Python wrapper and reports).
+    pub(crate) table: PyOnceLock<Py<PyParameterTable>>,
 }
 
 /// How repeated configurations were averaged before the fit.
@@ -54,14 +57,12 @@ impl PyIdentification {
     }
     /// The model's parameters with their identified values (`identify`: whether each was free).
     #[getter]
-    fn parameters(&self) -> PyParameterTable {
-        PyParameterTable::new(
-            self.res
-                .parameters
-                .iter()
-                .map(|e| e.parameter.clone())
-                .collect(),
-        )
+    fn parameters(&self, py: Python<'_>) -> PyResult<Py<PyParameterTable>> {
+        let t = self.table.get_or_try_init(py, || {
+            let params = self.res.parameters.iter().map(|e| e.parameter.clone());
+            Py::new(py, PyParameterTable::new(params.collect()))
+        })?;
+        Ok(t.clone_ref(py))
     }
     /// Starting values.
     #[getter]
