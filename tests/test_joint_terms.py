@@ -284,6 +284,19 @@ def test_parallel_jacobian_batches_take_the_directions_of_their_rows(robots) -> 
     assert np.array_equal(big, np.vstack(parts))
     one = nb.positions(q[3210], directions=d[3210])  # a single row (the scalar kernel: equal to rounding)
     assert np.allclose(nb.positions(q, directions=d)[3210], one, rtol=0, atol=1e-15)
+    # FK and positions make the effective joints per parallel chunk: the same, bit for bit, with compliance too
+    # (slices of a multiple of the kernels' 4 SIMD lanes: a partial lane group at a slice's end rounds differently)
+    nc = nb.with_parameters({"j2.c": 1e-5, "j5.c": -4e-4})
+    for f in (nc.fk, nc.positions, nb.positions):
+        whole = f(q, directions=d)
+        assert np.array_equal(
+            whole, np.concatenate([f(q[i : i + 600], directions=d[i : i + 600]) for i in range(0, 4200, 600)])
+        )
+    # a bad direction is named by its row in the whole array, not in a chunk
+    bad = d.copy()
+    bad[3333, 2] = 0.5
+    with pytest.raises(kinecal.KinecalError, match=r"row 3334, column 3"):
+        nc.positions(q, directions=bad)
 
 
 def test_cli_adds_and_identifies_backlash_and_periodic_terms_on_a_builtin(robots, tmp_path, capsys) -> None:

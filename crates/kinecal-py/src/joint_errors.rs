@@ -8,37 +8,75 @@ use kinecal_kinematics::{KinematicsError, Robot};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
-/// The effective joint values of `q` (`n × J`) when the robot's joint errors are active, else `None` (the readings
-/// are used as they are: no copy, no cost). `directions`: the approach directions (`n × J`), needed for a non-zero
-/// backlash.
-pub(crate) fn effective(
-    robot: &Robot,
-    q: &[f64],
-    directions: Option<&[f64]>,
-) -> Result<Option<Vec<f64>>, KinematicsError> {
-    let values = robot.values();
-    if !robot.joint_errors_active(&values, &[]) {
+/// The joints `q` (n × J) of `robot` as the geometric kernels must see them, per chunk of a parallel batch: the
+/// readings when the robot's joint-error terms are inactive (no copy, no cost), otherwise the effective joints
+/// (compliance, backlash, periodic terms) of the chunk. `directions` (the approach directions, n × J, needed for a
+/// non-zero backlash) are checked once over the whole array, so that their errors name the row.
+pub(crate) struct EffectiveJoints<'a> {
+    robot: &'a Robot,
+    values: Vec<f64>,
+    directions: Option<&'a [f64]>,
+    active: bool,
+}
+
+impl<'a> EffectiveJoints<'a> {
+    /// # Errors
+    /// The directions check (shape, values −1/0/+1), also when the layer is inactive.
+    pub(crate) fn new(
+        robot: &'a Robot,
+        q: &[f64],
+        directions: Option<&'a [f64]>,
+    ) -> Result<Self, KinematicsError> {
+        let values = robot.values();
+        let nj = robot.n_joints();
         if let Some(d) = directions {
-            // unused by this model, but a malformed array is still refused (the layer checks it when active)
-            let nj = robot.n_joints();
-            kinecal_kinematics::eval::check_directions(
-                "directions",
-                d,
-                q.len() / nj.max(1),
-                nj,
-                false,
-            )?;
+            let n = q.len() / nj.max(1);
+            kinecal_kinematics::eval::check_directions("directions", d, n, nj, false)?;
         }
-        return Ok(None);
+        let active = robot.joint_errors_active(&values, &[]);
+        Ok(EffectiveJoints {
+            robot,
+            values,
+            directions,
+            active,
+        })
     }
-    let mut out = Vec::new();
-    out.try_reserve_exact(q.len())
-        .map_err(|_| KinematicsError::InvalidModel {
-            reason: format!("cannot allocate {} effective joint values", q.len()),
-        })?;
-    out.resize(q.len(), 0.0);
-    effective_joints(robot, &values, q, directions, &mut out)?;
-    Ok(Some(out))
+
+    /// Whether the joint-error layer changes the joints (then chunks cost more: the caller may make them smaller).
+    pub(crate) fn active(&self) -> bool {
+        self.active
+    }
+
+    /// `kernel` on the chunk `qp` that starts `start` values into `q`, as the kernels must see it.
+    ///
+    /// # Errors
+    /// The joint-error layer's and the kernel's.
+    pub(crate) fn eval(
+        &self,
+        qp: &[f64],
+        start: usize,
+        kernel: impl FnOnce(&[f64]) -> Result<(), KinematicsError>,
+    ) -> Result<(), KinematicsError> {
+        if !self.active {
+            return kernel(qp);
+        }
+        let d = match self.directions {
+            Some(d) => Some(d.get(start..start + qp.len()).ok_or_else(|| {
+                KinematicsError::InvalidModel {
+                    reason: "a chunk of joints outside its array".into(),
+                }
+            })?),
+            None => None,
+        };
+        let mut qe = Vec::new();
+        qe.try_reserve_exact(qp.len())
+            .map_err(|_| KinematicsError::InvalidModel {
+                reason: format!("cannot allocate {} effective joint values", qp.len()),
+            })?;
+        qe.resize(qp.len(), 0.0);
+        effective_joints(self.robot, &self.values, qp, d, &mut qe)?;
+        kernel(&qe)
+    }
 }
 
 /// A payload from Python arguments: both None is no payload; a centre of mass needs a mass and the reverse.

@@ -88,11 +88,14 @@ fn fk_type_batch(
     let mut out = reserve(width, n)?;
     detached(py, || {
         let prog = Program::new(robot, span, &[])?;
-        // Joint errors (compliance, backlash, periodic terms): the kernels see the effective joint values.
-        let q_eff = joint_errors::effective(robot, q, d)?;
-        let q = q_eff.as_deref().unwrap_or(q);
-        run_batch(q, n, nj, min_chunk, &mut out, None, |q, o, _| {
-            kernel(&prog, q, o)
+        // Joint errors (compliance, backlash, periodic terms): the kernels see the effective joint values, made per
+        // chunk in parallel (a chunk then costs ≈ 10× more: Jacobian-sized chunks).
+        let eff = joint_errors::EffectiveJoints::new(robot, q, d)?;
+        let min_chunk = if eff.active() { MIN_CHUNK } else { min_chunk };
+        let q0 = q.as_ptr() as usize;
+        run_batch(q, n, nj, min_chunk, &mut out, None, |qp, o, _| {
+            let start = (qp.as_ptr() as usize - q0) / std::mem::size_of::<f64>();
+            eff.eval(qp, start, |qe| kernel(&prog, qe, o))
         })
     })?;
     Ok((out, n))
