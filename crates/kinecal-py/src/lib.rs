@@ -1,5 +1,5 @@
 //! Python bindings of kinecal: a thin shim. Inputs are borrowed as numpy views, the core runs with the interpreter
-//! detached, core errors map to the `kinecal.exceptions` hierarchy in one place ([`errors`]).
+//! detached, core errors map to the `kinecal.exceptions` hierarchy in one place (`errors.rs`).
 #![deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use pyo3::prelude::*;
