@@ -139,6 +139,21 @@ def test_mukca_and_figaroh_figures() -> None:
     assert u["full_mm"] < u["frames_mm"] < 4.0, u
 
 
+def test_error_models_on_real_sphere_in_socket_data() -> None:
+    """Backlash (order-rule directions on hand-guided rows) changes nothing on the harmonic-drive arms; first-harmonic
+    terms help the Panda's held-out placements and overfit the iiwa's two fit placements (docs/urdf.md)."""
+    for s, n in (("panda_3", 2), ("kuka_14", 1)):
+        m = study.error_models(s, n)
+        geo, back, per = m["geometric"], m["+ backlash"], m["+ periodic h1"]
+        assert back["rank"] == geo["rank"] + 7 and per["rank"] == geo["rank"] + 14, m
+        assert abs(back["test_mm"] - geo["test_mm"]) < 0.02 * geo["test_mm"], m
+        assert back["train_mm"] <= geo["train_mm"] + 1e-6 and per["train_mm"] < geo["train_mm"], m
+        if s == "panda_3":
+            assert per["test_mm"] < 0.92 * geo["test_mm"], m
+        else:
+            assert per["test_mm"] > 1.1 * geo["test_mm"], m
+
+
 def test_cli_urdf(tmp_path: object) -> None:
     import json
     import subprocess

@@ -70,6 +70,43 @@ def mukca(robot_set: str, n_test: int) -> dict[str, float]:
     return out
 
 
+def error_models(robot_set: str, n_test: int) -> dict[str, dict[str, float]]:
+    """The geometric calibration of :func:`mukca` (in the robot's modified-DH form, the same kinematics) next to the
+    same with backlash jN.b on every joint (approach directions by the order rule: the rows are in recording order,
+    one set per socket) and with first-harmonic periodic errors jN.h1s/c: rank and consistency error (mm) on the fit
+    and the held-out placements."""
+    urdf, base, tip = MUKCA[robot_set]
+    robot = kinecal.Robot.from_urdf(os.path.join(ROOT, "urdf", urdf), base, tip, form="mdh")
+    names = placements(robot_set)
+    train, test = load_placements(robot_set, names[:-n_test]), load_placements(robot_set, names[-n_test:])
+    out = {}
+    for label, r, extra in (
+        ("geometric", robot, []),
+        ("+ backlash", robot.with_backlash(), ["j*.b"]),
+        ("+ periodic h1", robot.with_periodic_errors((1,)), ["j*.h*"]),
+    ):
+        free = [*r.identify, "tool.x", "tool.y", "tool.z", *extra, "socket.*"]
+        res = kinecal.calibrate(r, train, free=free, subspace=True, method="svd", rank_rtol=1e-3)
+        cal = res.robot
+        out[label] = {
+            "rank": float(res.rank),
+            "n_free": float(len(res.free)),
+            "train_mm": 1e3 * _spread(cal, train),
+            "test_mm": 1e3 * _spread(cal, test),
+        }
+    return out
+
+
+def _spread(robot: kinecal.Robot, data: kinecal.ConstraintMeasurements) -> float:
+    """:func:`consistency`'s spread, with the approach directions of a robot with backlash (order rule per socket)."""
+    assert data.targets is not None
+    d = robot.approach_directions(data.joints, data.targets) if robot.has_backlash else None
+    p = robot.positions(data.joints, directions=d)
+    labels = np.array(data.targets)
+    centre = {s: p[labels == s].mean(axis=0) for s in set(data.targets)}
+    return float(np.mean([np.linalg.norm(p[i] - centre[s]) for i, s in enumerate(data.targets)]))
+
+
 def ur10e(n_test: int = 6) -> dict[str, float]:
     """Full-pose calibration of the UR10e with unknown camera (base) and target (tool) frames: the frames alone on
     the nominal geometry, then the chain too; the last ``n_test`` poses held out."""
@@ -126,6 +163,11 @@ if __name__ == "__main__":
             print(
                 f"  {tag}: spread {r[f'{tag}_before_spread_mm']:.3f} → {r[f'{tag}_after_spread_mm']:.3f} mm, "
                 f"distance error {r[f'{tag}_before_distance_mm']:.3f} → {r[f'{tag}_after_distance_mm']:.3f} mm"
+            )
+        for label, m in error_models(s, n).items():
+            print(
+                f"  {label}: rank {m['rank']:.0f} of {m['n_free']:.0f}, consistency {m['train_mm']:.3f} mm (fit), "
+                f"{m['test_mm']:.3f} mm (held out)"
             )
     u = ur10e()
     for tag in ("frames", "full"):
