@@ -211,24 +211,45 @@ fn harmonic(p: f64, q: f64, r: f64, clamp: bool, clamp_abs: f64) -> Roots {
     }
 }
 
-/// One closed-form solution in joint rotations θ, as (cos, sin) pairs — the last one of each branch only up to a
-/// positive factor, as only its atan2 is taken — before the reading map.
+/// One closed-form solution in joint rotations θ, before the reading map: per joint, the index of its (cos, sin)
+/// pair in [`RawSet`]'s lanes (a pair shared by several solutions — joint 1 by up to four, joints 2 and 3 by two —
+/// is stored once).
 #[derive(Clone, Copy, Debug)]
 struct Raw {
-    cs: [Cs; 6],
+    lane: [u8; 6],
     config: Configuration,
     singular: bool,
 }
 
-/// Up to 8 raw solutions and, if there is none, why.
+/// Lanes of [`RawSet`]: at most 2 + 2·4 + 3·8 = 34 distinct angles for either structure (joint 1: 2 roots; per
+/// shoulder root and elbow or wrist root, 2 angles; per solution, 3), rounded up to whole `f64x4` vectors.
+const LANES: usize = 36;
+
+/// Up to 8 raw solutions, the (cos, sin) pairs of their angles (the last one of each branch only up to a positive
+/// factor, as only its atan2 is taken) and, if there is no solution, why.
 struct RawSet {
     n: usize,
     sol: [Raw; 8],
+    /// Cosines and sines of the distinct angles, `nl` of them.
+    lc: [f64; LANES],
+    ls: [f64; LANES],
+    nl: usize,
     short: f64,
     why: &'static str,
 }
 
 impl RawSet {
+    /// Store the angle `a`, returning its lane.
+    #[inline]
+    fn lane(&mut self, a: Cs) -> u8 {
+        // Never more than `LANES` (see there); a saturated lane would only alias the last angle.
+        let k = self.nl.min(LANES - 1);
+        debug_assert!(self.nl < LANES);
+        self.lc[k] = a.c;
+        self.ls[k] = a.s;
+        self.nl = k + 1;
+        k as u8
+    }
     fn push(&mut self, r: Raw) {
         if self.n < 8 {
             self.sol[self.n] = r;
@@ -277,9 +298,13 @@ fn arm_roots(g: &Geometry, u: &Vector3<f64>, clamp: bool) -> (Roots, [Cs; 2], f6
         let gv = Vector3::new(t.x + w.x, t.y + w.y, 0.0);
         th2[i] = planar_angle(&gv, u).unwrap_or(th2[i]);
     }
-    // Shortfall in metres: outside the annulus |t| − |v| ≤ |u| ≤ |t| + |v|.
-    let (ul, tl, vl) = (u.xy().norm(), t.xy().norm(), v.xy().norm());
-    let short = (ul - tl - vl).max((tl - vl).abs() - ul).max(0.0);
+    // Shortfall in metres: outside the annulus |t| − |v| ≤ |u| ≤ |t| + |v| (only needed when there is no root).
+    let short = if roots.n == 0 {
+        let (ul, tl, vl) = (u.xy().norm(), t.xy().norm(), v.xy().norm());
+        (ul - tl - vl).max((tl - vl).abs() - ul).max(0.0)
+    } else {
+        0.0
+    };
     (roots, th2, short)
 }
 
@@ -400,7 +425,7 @@ impl ClosedForm {
                 distance: raw.short.max(0.0),
             });
         }
-        let theta = angles(&raw);
+        let lanes = angles(&raw);
         // In order of configuration index (a counting sort; a merged pair with equal flags keeps both).
         let mut count = [0usize; 9];
         let mut index = [0u8; 8];
@@ -436,7 +461,7 @@ impl ClosedForm {
             let mut q = [0.0; 6];
             let mut ok = true;
             for (j, jm) in self.g.joints.iter().enumerate() {
-                let q0 = jm.reading(theta[i][j]);
+                let q0 = jm.reading(lanes[r.lane[j] as usize]);
                 let limits = if opts.limits { jm.limits } else { None };
                 match jm.nearest_within(q0, reference[j], limits) {
                     Some(v) => q[j] = v,
@@ -498,10 +523,13 @@ impl ClosedForm {
         let mut set = RawSet {
             n: 0,
             sol: [Raw {
-                cs: [Cs { c: 1.0, s: 0.0 }; 6],
+                lane: [0; 6],
                 config: Configuration::from_index(0),
                 singular: false,
             }; 8],
+            lc: [1.0; LANES],
+            ls: [0.0; LANES],
+            nl: 0,
             short: 0.0,
             why: "",
         };
@@ -524,9 +552,17 @@ impl ClosedForm {
             );
             return set;
         }
-        let r0 = *g.c0.rotation.matrix();
+        let r0 = g.c0.rotation.matrix();
         let rt_r6t = rt * g.r6.transpose();
+        // Spherical wrist: columns 2 and 0 of R₀ᵀ·Rt·R₆ᵀ, turned into the joint-4 frame of each branch below (only
+        // those two columns of the wrist rotation are used).
+        let (w2, w0) = if g.structure == Structure::SphericalWrist {
+            (r0.tr_mul(&rt_r6t.column(2)), r0.tr_mul(&rt_r6t.column(0)))
+        } else {
+            (Vector3::zeros(), Vector3::zeros())
+        };
         for &c1 in &r1.cs[..r1.n] {
+            let l1 = set.lane(c1);
             let x_l1 = rz_t(c1, &x_f1);
             let side = g.m.dot(&x_l1);
             let shoulder = if side * g.front_sign >= 0.0 {
@@ -535,16 +571,16 @@ impl ClosedForm {
                 Shoulder::Back
             };
             let sing1 = r1.sine < sing_tol;
-            let r_l1 = mul_rz(&r0, c1);
             match g.structure {
                 Structure::SphericalWrist => {
-                    let u = g.ra.transpose() * (x_l1 - g.ta);
+                    let u = g.ra.tr_mul(&(x_l1 - g.ta));
                     let (r23, th2, short) = arm_roots(g, &u, clamp);
                     if r23.n == 0 {
                         set.miss(short, "the wrist centre is outside the reach of the arm");
                         continue;
                     }
-                    let r_l1a = r_l1 * g.ra;
+                    // Columns 2 and 0 of (R₀·Rz(θ₁)·R_a)ᵀ·Rt·R₆ᵀ.
+                    let (y2, y0) = (g.ra.tr_mul(&rz_t(c1, &w2)), g.ra.tr_mul(&rz_t(c1, &w0)));
                     for k in 0..r23.n {
                         let phi = r23.cs[k];
                         let elbow = self.elbow(phi, side);
@@ -553,11 +589,12 @@ impl ClosedForm {
                             c: phi.c,
                             s: g.s2 * phi.s,
                         };
-                        // R_L3·R(C₃) = R_L1·R(C₁)·Rz(θ₂ + φ)·R(C₂)·R(C₃): axes 2 ∥ 3 (R(C₂)·Rz(θ₃) = Rz(φ)·R(C₂)).
-                        let r_f4 = mul_rz(&r_l1a, c2.add(phi)) * g.r23;
-                        let mw = r_f4.transpose() * rt_r6t;
-                        let m = mw.column(2).into_owned();
-                        let m0 = mw.column(0).into_owned();
+                        let (l2, l3) = (set.lane(c2), set.lane(c3));
+                        // The wrist rotation Mw = R_F4ᵀ·Rt·R₆ᵀ with R_F4 = R₀·Rz(θ₁)·R_a·Rz(θ₂ + φ)·R₂₃ (axes
+                        // 2 ∥ 3: R(C₂)·Rz(θ₃) = Rz(φ)·R(C₂)); its columns 2 (m) and 0 (m0).
+                        let c23 = c2.add(phi);
+                        let m = g.r23.tr_mul(&rz_t(c23, &y2));
+                        let m0 = g.r23.tr_mul(&rz_t(c23, &y0));
                         let r5 = wrist_roots(g, m.z, clamp);
                         if r5.n == 0 {
                             set.miss(r5.short, "the orientation is outside the wrist's range");
@@ -566,15 +603,18 @@ impl ClosedForm {
                         for &c5 in &r5.cs[..r5.n] {
                             let v5 = g.r4 * rz(c5, &g.a6);
                             let c4 = planar_angle(&v5, &m).unwrap_or(Cs::of(theta_ref[3]));
-                            // Rz(θ₆) = (Rz(θ₄)·R₄·Rz(θ₅)·R₅)ᵀ·Mw: its first column from Mw's.
-                            let n0 =
-                                g.r5.transpose() * rz_t(c5, &(g.r4.transpose() * rz_t(c4, &m0)));
+                            // Rz(θ₆) = (Rz(θ₄)·R₄·Rz(θ₅)·R₅)ᵀ·Mw: its first column from Mw's (only x and y).
+                            let p = rz_t(c5, &g.r4.tr_mul(&rz_t(c4, &m0)));
                             // Only its atan2 is used: no need to normalise.
-                            let c6 = Cs { c: n0.x, s: n0.y };
+                            let c6 = Cs {
+                                c: g.r5.column(0).dot(&p),
+                                s: g.r5.column(1).dot(&p),
+                            };
                             // |v5| = 1: the sine of the angle between axes 4 and 6.
                             let wsin2 = v5.xy().norm_squared();
+                            let lane = [l1, l2, l3, set.lane(c4), set.lane(c5), set.lane(c6)];
                             set.push(Raw {
-                                cs: [c1, c2, c3, c4, c5, c6],
+                                lane,
                                 config: Configuration {
                                     shoulder,
                                     elbow,
@@ -588,6 +628,7 @@ impl ClosedForm {
                     }
                 }
                 Structure::ThreeParallel => {
+                    let r_l1 = mul_rz(r0, c1);
                     let e4 = r_l1 * g.a2 * g.s23;
                     let z6 = rt_r6t.column(2).into_owned();
                     let r5 = wrist_roots(g, e4.dot(&z6), clamp);
@@ -599,6 +640,7 @@ impl ClosedForm {
                     for &c5 in &r5.cs[..r5.n] {
                         let gv = g.r5.transpose() * rz_t(c5, &g.b);
                         let c6 = planar_angle(&k6, &gv).unwrap_or(Cs::of(theta_ref[5]));
+                        let (l5, l6) = (set.lane(c5), set.lane(c6));
                         let rot = |c: Cs| {
                             super::chain::Iso::from_parts(
                                 nalgebra::Translation3::identity(),
@@ -642,8 +684,9 @@ impl ClosedForm {
                                 c: m4[(0, 0)],
                                 s: m4[(1, 0)],
                             };
+                            let lane = [l1, set.lane(c2), set.lane(c3), set.lane(c4), l5, l6];
                             set.push(Raw {
-                                cs: [c1, c2, c3, c4, c5, c6],
+                                lane,
                                 config: Configuration {
                                     shoulder,
                                     elbow: self.elbow(phi, side),
@@ -685,25 +728,29 @@ impl ClosedForm {
     }
 }
 
-/// The joint rotations of every raw solution: the atan2 of each (cos, sin), four at a time (`wide`'s vector atan2,
-/// Agner Fog's vector class library algorithm: a few ulp, and several times faster than the scalar library call).
-fn angles(raw: &RawSet) -> [[f64; 6]; 8] {
-    let mut ys = [0.0; 48];
-    let mut xs = [1.0; 48];
-    for i in 0..raw.n {
-        for j in 0..6 {
-            ys[6 * i + j] = raw.sol[i].cs[j].s;
-            xs[6 * i + j] = raw.sol[i].cs[j].c;
-        }
-    }
-    let mut out = [0.0; 48];
-    let k = (6 * raw.n).div_ceil(4);
+/// The distinct joint rotations of the raw solutions, per lane: the atan2 of each (cos, sin), four at a time
+/// (`wide`'s vector atan2, Agner Fog's vector class library algorithm: a few ulp, and several times faster than the
+/// scalar library call).
+fn angles(raw: &RawSet) -> [f64; LANES] {
+    let mut out = [0.0; LANES];
+    let k = raw.nl.div_ceil(4).min(LANES / 4);
     for c in 0..k {
-        let y = f64x4::from([ys[4 * c], ys[4 * c + 1], ys[4 * c + 2], ys[4 * c + 3]]);
-        let x = f64x4::from([xs[4 * c], xs[4 * c + 1], xs[4 * c + 2], xs[4 * c + 3]]);
-        out[4 * c..4 * c + 4].copy_from_slice(&y.atan2(x).to_array());
+        let r = 4 * c..4 * c + 4;
+        let y = f64x4::from([
+            raw.ls[r.start],
+            raw.ls[r.start + 1],
+            raw.ls[r.start + 2],
+            raw.ls[r.start + 3],
+        ]);
+        let x = f64x4::from([
+            raw.lc[r.start],
+            raw.lc[r.start + 1],
+            raw.lc[r.start + 2],
+            raw.lc[r.start + 3],
+        ]);
+        out[r].copy_from_slice(&y.atan2(x).to_array());
     }
-    std::array::from_fn(|i| std::array::from_fn(|j| out[6 * i + j]))
+    out
 }
 
 /// Every combination of the per-joint turns.
