@@ -602,7 +602,7 @@ impl ClosedForm {
                         }
                         for &c5 in &r5.cs[..r5.n] {
                             let v5 = g.r4 * rz(c5, &g.a6);
-                            let c4 = planar_angle(&v5, &m).unwrap_or(Cs::of(theta_ref[3]));
+                            let c4 = planar_angle(&v5, &m).unwrap_or_else(|| Cs::of(theta_ref[3]));
                             // Rz(θ₆) = (Rz(θ₄)·R₄·Rz(θ₅)·R₅)ᵀ·Mw: its first column from Mw's (only x and y).
                             let p = rz_t(c5, &g.r4.tr_mul(&rz_t(c4, &m0)));
                             // Only its atan2 is used: no need to normalise.
@@ -639,7 +639,7 @@ impl ClosedForm {
                     let k6 = rt_r6t.transpose() * e4;
                     for &c5 in &r5.cs[..r5.n] {
                         let gv = g.r5.transpose() * rz_t(c5, &g.b);
-                        let c6 = planar_angle(&k6, &gv).unwrap_or(Cs::of(theta_ref[5]));
+                        let c6 = planar_angle(&k6, &gv).unwrap_or_else(|| Cs::of(theta_ref[5]));
                         let (l5, l6) = (set.lane(c5), set.lane(c6));
                         let rot = |c: Cs| {
                             super::chain::Iso::from_parts(
