@@ -31,7 +31,7 @@ impl SolverWorkspace {
     /// without such terms ignore it.
     ///
     /// # Errors
-    /// A shape error for a length other than J; [`IkError::InvalidOption`] naming `directions` for another value.
+    /// A shape error for a length other than J; [`IkError::InvalidOption`](crate::ik::IkError::InvalidOption) naming `directions` for another value.
     pub fn set_directions(&mut self, directions: Option<&[f64]>) -> IkResult<()> {
         match directions {
             None => self.directions = None,
