@@ -1,0 +1,493 @@
+//! The branches of the closed forms (see the parent module for the derivations): the roots of each
+//! `P cos θ + Q sin θ = R` equation, joint 1 (shoulder), joints 2–3 (elbow) and 4–6 (wrist), up to eight raw
+//! solutions as (cos, sin) pairs with their configuration flags, and their angles.
+
+use super::ClosedForm;
+use crate::ik::structure::{Geometry, Structure};
+use crate::ik::{Configuration, Elbow, Shoulder, Target, Wrist};
+use nalgebra::{Matrix3, Point3, Vector3};
+use wide::f64x4;
+
+/// `(cos θ, sin θ)`.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Cs {
+    c: f64,
+    s: f64,
+}
+
+impl Cs {
+    /// The angle sum `a + b`.
+    #[inline]
+    fn add(self, b: Cs) -> Cs {
+        Cs {
+            c: self.c * b.c - self.s * b.s,
+            s: self.s * b.c + self.c * b.s,
+        }
+    }
+    pub(super) fn of(t: f64) -> Cs {
+        let (s, c) = t.sin_cos();
+        Cs { c, s }
+    }
+    /// The angle of the (unnormalised) direction (c, s); `None` for a zero vector.
+    #[inline]
+    fn from_xy(c: f64, s: f64) -> Option<Cs> {
+        let h2 = c * c + s * s;
+        (h2 > 0.0).then(|| {
+            let k = 1.0 / h2.sqrt();
+            Cs { c: c * k, s: s * k }
+        })
+    }
+}
+
+/// `Rz(θ)·v`.
+#[inline]
+fn rz(a: Cs, v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(a.c * v.x - a.s * v.y, a.s * v.x + a.c * v.y, v.z)
+}
+
+/// `Rz(−θ)·v`.
+#[inline]
+fn rz_t(a: Cs, v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(a.c * v.x + a.s * v.y, a.c * v.y - a.s * v.x, v.z)
+}
+
+/// `M·Rz(θ)`.
+#[inline]
+fn mul_rz(m: &Matrix3<f64>, a: Cs) -> Matrix3<f64> {
+    let c0 = m.column(0) * a.c + m.column(1) * a.s;
+    let c1 = m.column(1) * a.c - m.column(0) * a.s;
+    Matrix3::from_columns(&[c0, c1, m.column(2).into_owned()])
+}
+
+#[inline]
+fn cross2(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+#[inline]
+fn dot2(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    a.x * b.x + a.y * b.y
+}
+
+/// The rotation about z taking the xy part of `from` to that of `to`; `None` if `from` has none.
+#[inline]
+fn planar_angle(from: &Vector3<f64>, to: &Vector3<f64>) -> Option<Cs> {
+    if from.xy().norm_squared() < 1e-24 * from.norm_squared().max(1e-300) {
+        None
+    } else {
+        Cs::from_xy(dot2(from, to), cross2(from, to))
+    }
+}
+
+/// Roots of `P cos θ + Q sin θ = R`.
+struct Roots {
+    n: usize,
+    cs: [Cs; 2],
+    /// sin α (α: half the angle between the roots): 0 at a double root.
+    sine: f64,
+    /// By how much |R| exceeds the amplitude when there is no root (0 otherwise), in the equation's units.
+    short: f64,
+}
+
+/// Relative slack: `|R| / amplitude` up to 1 + this counts as a double root (a target exactly on a boundary).
+const SLACK: f64 = 1e-12;
+/// Relative range clamped when seeding (see [`harmonic`]).
+const CLAMP: f64 = 0.05;
+/// Absolute range (m) of the joint-1 equation clamped when seeding: the wrist point this close to the cylinder the
+/// lateral offset excludes.
+const SHOULDER_CLAMP: f64 = 5e-3;
+
+/// With `clamp`, an equation slightly out of range (|R| up to 1 + [`CLAMP`] × amplitude, or up to `clamp_abs` above
+/// it) gets the double root at the boundary instead of none: seeds for a neighbouring model (a calibrated arm
+/// reaching a little further, or with its wrist centre on the other side of axis 1 near the shoulder singularity).
+fn harmonic(p: f64, q: f64, r: f64, clamp: bool, clamp_abs: f64) -> Roots {
+    let rho = (p * p + q * q).sqrt();
+    let none = || Roots {
+        n: 0,
+        cs: [Cs { c: 1.0, s: 0.0 }; 2],
+        sine: 0.0,
+        short: r.abs() - rho,
+    };
+    if rho == 0.0 {
+        return none();
+    }
+    let mut x = r / rho;
+    if x.abs() > 1.0 {
+        let beyond = x.abs() > 1.0 + if clamp { CLAMP } else { SLACK };
+        if beyond && !(clamp && r.abs() - rho <= clamp_abs) {
+            return none();
+        }
+        x = x.signum();
+    }
+    let (cp, sp) = (p / rho, q / rho);
+    let sa = (1.0 - x * x).max(0.0).sqrt();
+    let a = Cs {
+        c: cp * x - sp * sa,
+        s: sp * x + cp * sa,
+    };
+    let b = Cs {
+        c: cp * x + sp * sa,
+        s: sp * x - cp * sa,
+    };
+    Roots {
+        n: if sa == 0.0 { 1 } else { 2 },
+        cs: [a, b],
+        sine: sa,
+        short: 0.0,
+    }
+}
+
+/// One closed-form solution in joint rotations θ, before the reading map: per joint, the index of its (cos, sin)
+/// pair in [`RawSet`]'s lanes (a pair shared by several solutions — joint 1 by up to four, joints 2 and 3 by two —
+/// is stored once).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Raw {
+    pub(super) lane: [u8; 6],
+    pub(super) config: Configuration,
+    pub(super) singular: bool,
+}
+
+/// Lanes of [`RawSet`]: at most 2 + 2·4 + 3·8 = 34 distinct angles for either structure (joint 1: 2 roots; per
+/// shoulder root and elbow or wrist root, 2 angles; per solution, 3), rounded up to whole `f64x4` vectors.
+pub(super) const LANES: usize = 36;
+
+/// Up to 8 raw solutions, the (cos, sin) pairs of their angles (the last one of each branch only up to a positive
+/// factor, as only its atan2 is taken) and, if there is no solution, why.
+pub(super) struct RawSet {
+    pub(super) n: usize,
+    pub(super) sol: [Raw; 8],
+    /// Cosines and sines of the distinct angles, `nl` of them.
+    lc: [f64; LANES],
+    ls: [f64; LANES],
+    nl: usize,
+    pub(super) short: f64,
+    pub(super) why: &'static str,
+}
+
+impl RawSet {
+    /// Store the angle `a`, returning its lane.
+    #[inline]
+    fn lane(&mut self, a: Cs) -> u8 {
+        // Never more than `LANES` (see there); a saturated lane would only alias the last angle.
+        let k = self.nl.min(LANES - 1);
+        debug_assert!(self.nl < LANES);
+        self.lc[k] = a.c;
+        self.ls[k] = a.s;
+        self.nl = k + 1;
+        k as u8
+    }
+    fn push(&mut self, r: Raw) {
+        if self.n < 8 {
+            self.sol[self.n] = r;
+            self.n += 1;
+        }
+    }
+    fn miss(&mut self, short: f64, why: &'static str) {
+        if self.n == 0 && (self.why.is_empty() || short < self.short) {
+            self.short = short;
+            self.why = why;
+        }
+    }
+}
+
+/// Joint-1 roots for the shoulder point `x_f1` (joint-1 frame), or a free joint 1 at the reference.
+fn shoulder_roots(g: &Geometry, x: &Vector3<f64>, ref1: f64, clamp: bool) -> Roots {
+    let a = &g.a2;
+    let p = a.x * x.x + a.y * x.y;
+    let q = a.x * x.y - a.y * x.x;
+    let r = g.c1 - a.z * x.z;
+    let rho = (p * p + q * q).sqrt();
+    let scale = x.norm().max(1.0);
+    if rho <= 1e-12 * scale && r.abs() <= 1e-12 * scale {
+        // The shoulder point is on axis 1 (no lateral offset): every θ₁ is a solution.
+        return Roots {
+            n: 1,
+            cs: [Cs::of(ref1); 2],
+            sine: 0.0,
+            short: 0.0,
+        };
+    }
+    harmonic(p, q, r, clamp, SHOULDER_CLAMP)
+}
+
+/// Joints 2 and 3 for the arm point `u` (joint-2 frame): the roots φ = s₂·θ₃, θ₂ for each, and the shortfall
+/// (m) when there is none.
+fn arm_roots(g: &Geometry, u: &Vector3<f64>, clamp: bool) -> (Roots, [Cs; 2], f64) {
+    let (t, v) = (&g.t2, &g.v);
+    let k = t.x * v.x + t.y * v.y;
+    let l = t.y * v.x - t.x * v.y;
+    let m = 0.5 * (u.xy().norm_squared() - t.xy().norm_squared() - v.xy().norm_squared());
+    let roots = harmonic(k, l, m, clamp, 0.0);
+    let mut th2 = [Cs { c: 1.0, s: 0.0 }; 2];
+    for i in 0..roots.n {
+        let w = rz(roots.cs[i], v);
+        let gv = Vector3::new(t.x + w.x, t.y + w.y, 0.0);
+        th2[i] = planar_angle(&gv, u).unwrap_or(th2[i]);
+    }
+    // Shortfall in metres: outside the annulus |t| − |v| ≤ |u| ≤ |t| + |v| (only needed when there is no root).
+    let short = if roots.n == 0 {
+        let (ul, tl, vl) = (u.xy().norm(), t.xy().norm(), v.xy().norm());
+        (ul - tl - vl).max((tl - vl).abs() - ul).max(0.0)
+    } else {
+        0.0
+    };
+    (roots, th2, short)
+}
+
+/// Joint-5 roots for `b · Rz(θ₅)·a6 = mz`.
+fn wrist_roots(g: &Geometry, mz: f64, clamp: bool) -> Roots {
+    let (b, a) = (&g.b, &g.a6);
+    harmonic(
+        b.x * a.x + b.y * a.y,
+        b.y * a.x - b.x * a.y,
+        mz - b.z * a.z,
+        clamp,
+        0.0,
+    )
+}
+
+impl ClosedForm {
+    /// The raw solutions (rotations θ, flags) of `target`.
+    pub(super) fn raw(
+        &self,
+        target: &Target,
+        reference: &[f64; 6],
+        sing_tol: f64,
+        clamp: bool,
+        joint1: Option<Cs>,
+    ) -> RawSet {
+        let g = &self.g;
+        let theta_ref: [f64; 6] =
+            std::array::from_fn(|j| g.joints[j].gain * reference[j] + g.joints[j].offset);
+        let mut set = RawSet {
+            n: 0,
+            sol: [Raw {
+                lane: [0; 6],
+                config: Configuration::from_index(0),
+                singular: false,
+            }; 8],
+            lc: [1.0; LANES],
+            ls: [0.0; LANES],
+            nl: 0,
+            short: 0.0,
+            why: "",
+        };
+        let rt = &target.rotation;
+        let x_world = rt * g.x_tcp + target.position;
+        let x_f1 = g.c0_inv.transform_point(&Point3::from(x_world)).coords;
+        let r1 = match joint1 {
+            Some(c) => Roots {
+                n: 1,
+                cs: [c, c],
+                sine: 1.0,
+                short: 0.0,
+            },
+            None => shoulder_roots(g, &x_f1, theta_ref[0], clamp),
+        };
+        if r1.n == 0 {
+            set.miss(
+                r1.short,
+                "the wrist point is closer to axis 1 than the arm's lateral offset allows",
+            );
+            return set;
+        }
+        let r0 = g.c0.rotation.matrix();
+        let rt_r6t = rt * g.r6.transpose();
+        // Spherical wrist: columns 2 and 0 of R₀ᵀ·Rt·R₆ᵀ, turned into the joint-4 frame of each branch below (only
+        // those two columns of the wrist rotation are used).
+        let (w2, w0) = if g.structure == Structure::SphericalWrist {
+            (r0.tr_mul(&rt_r6t.column(2)), r0.tr_mul(&rt_r6t.column(0)))
+        } else {
+            (Vector3::zeros(), Vector3::zeros())
+        };
+        for &c1 in &r1.cs[..r1.n] {
+            let l1 = set.lane(c1);
+            let x_l1 = rz_t(c1, &x_f1);
+            let side = g.m.dot(&x_l1);
+            let shoulder = if side * g.front_sign >= 0.0 {
+                Shoulder::Front
+            } else {
+                Shoulder::Back
+            };
+            let sing1 = r1.sine < sing_tol;
+            match g.structure {
+                Structure::SphericalWrist => {
+                    let u = g.ra.tr_mul(&(x_l1 - g.ta));
+                    let (r23, th2, short) = arm_roots(g, &u, clamp);
+                    if r23.n == 0 {
+                        set.miss(short, "the wrist centre is outside the reach of the arm");
+                        continue;
+                    }
+                    // Columns 2 and 0 of (R₀·Rz(θ₁)·R_a)ᵀ·Rt·R₆ᵀ.
+                    let (y2, y0) = (g.ra.tr_mul(&rz_t(c1, &w2)), g.ra.tr_mul(&rz_t(c1, &w0)));
+                    for k in 0..r23.n {
+                        let phi = r23.cs[k];
+                        let elbow = self.elbow(phi, side);
+                        let c2 = th2[k];
+                        let c3 = Cs {
+                            c: phi.c,
+                            s: g.s2 * phi.s,
+                        };
+                        let (l2, l3) = (set.lane(c2), set.lane(c3));
+                        // The wrist rotation Mw = R_F4ᵀ·Rt·R₆ᵀ with R_F4 = R₀·Rz(θ₁)·R_a·Rz(θ₂ + φ)·R₂₃ (axes
+                        // 2 ∥ 3: R(C₂)·Rz(θ₃) = Rz(φ)·R(C₂)); its columns 2 (m) and 0 (m0).
+                        let c23 = c2.add(phi);
+                        let m = g.r23.tr_mul(&rz_t(c23, &y2));
+                        let m0 = g.r23.tr_mul(&rz_t(c23, &y0));
+                        let r5 = wrist_roots(g, m.z, clamp);
+                        if r5.n == 0 {
+                            set.miss(r5.short, "the orientation is outside the wrist's range");
+                            continue;
+                        }
+                        for &c5 in &r5.cs[..r5.n] {
+                            let v5 = g.r4 * rz(c5, &g.a6);
+                            let c4 = planar_angle(&v5, &m).unwrap_or_else(|| Cs::of(theta_ref[3]));
+                            // Rz(θ₆) = (Rz(θ₄)·R₄·Rz(θ₅)·R₅)ᵀ·Mw: its first column from Mw's (only x and y).
+                            let p = rz_t(c5, &g.r4.tr_mul(&rz_t(c4, &m0)));
+                            // Only its atan2 is used: no need to normalise.
+                            let c6 = Cs {
+                                c: g.r5.column(0).dot(&p),
+                                s: g.r5.column(1).dot(&p),
+                            };
+                            // |v5| = 1: the sine of the angle between axes 4 and 6.
+                            let wsin2 = v5.xy().norm_squared();
+                            let lane = [l1, l2, l3, set.lane(c4), set.lane(c5), set.lane(c6)];
+                            set.push(Raw {
+                                lane,
+                                config: Configuration {
+                                    shoulder,
+                                    elbow,
+                                    wrist: self.wrist(&v5),
+                                },
+                                singular: sing1
+                                    || r23.sine < sing_tol
+                                    || wsin2 < sing_tol * sing_tol,
+                            });
+                        }
+                    }
+                }
+                Structure::ThreeParallel => {
+                    let r_l1 = mul_rz(r0, c1);
+                    let e4 = r_l1 * g.a2 * g.s23;
+                    let z6 = rt_r6t.column(2).into_owned();
+                    let r5 = wrist_roots(g, e4.dot(&z6), clamp);
+                    if r5.n == 0 {
+                        set.miss(r5.short, "the orientation is outside the wrist's range");
+                        continue;
+                    }
+                    let k6 = rt_r6t.transpose() * e4;
+                    for &c5 in &r5.cs[..r5.n] {
+                        let gv = g.r5.transpose() * rz_t(c5, &g.b);
+                        let c6 = planar_angle(&k6, &gv).unwrap_or_else(|| Cs::of(theta_ref[5]));
+                        let (l5, l6) = (set.lane(c5), set.lane(c6));
+                        let rot = |c: Cs| {
+                            crate::ik::chain::Iso::from_parts(
+                                nalgebra::Translation3::identity(),
+                                nalgebra::Rotation3::from_matrix_unchecked(mul_rz(
+                                    &Matrix3::identity(),
+                                    c,
+                                )),
+                            )
+                        };
+                        let t_target = crate::ik::chain::Iso::from_parts(
+                            nalgebra::Translation3::from(target.position),
+                            nalgebra::Rotation3::from_matrix_unchecked(*rt),
+                        );
+                        let l4 = t_target
+                            * g.c6_inv
+                            * rot(Cs { c: c6.c, s: -c6.s })
+                            * g.c5_inv
+                            * rot(Cs { c: c5.c, s: -c5.s })
+                            * g.c4_inv;
+                        let w_f1 = g
+                            .c0_inv
+                            .transform_point(&Point3::from(l4.translation.vector));
+                        let u = g.ra.transpose() * (rz_t(c1, &w_f1.coords) - g.ta);
+                        let (r23, th2, short) = arm_roots(g, &u, clamp);
+                        if r23.n == 0 {
+                            set.miss(short, "the wrist is outside the reach of the arm");
+                            continue;
+                        }
+                        let v5 = g.r4 * rz(c5, &g.a6);
+                        let wsin2 = v5.xy().norm_squared();
+                        for k in 0..r23.n {
+                            let phi = r23.cs[k];
+                            let c2 = th2[k];
+                            let c3 = Cs {
+                                c: phi.c,
+                                s: g.s2 * phi.s,
+                            };
+                            let r_f4 = mul_rz(&(r_l1 * g.ra), c2.add(phi)) * g.r23;
+                            let m4 = r_f4.transpose() * l4.rotation.matrix();
+                            let c4 = Cs {
+                                c: m4[(0, 0)],
+                                s: m4[(1, 0)],
+                            };
+                            let lane = [l1, set.lane(c2), set.lane(c3), set.lane(c4), l5, l6];
+                            set.push(Raw {
+                                lane,
+                                config: Configuration {
+                                    shoulder,
+                                    elbow: self.elbow(phi, side),
+                                    wrist: self.wrist(&v5),
+                                },
+                                singular: sing1
+                                    || r23.sine < sing_tol
+                                    || wsin2 < sing_tol * sing_tol,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        set
+    }
+
+    /// Elbow flag of the planar root `φ` on the shoulder side `side` (see [`Elbow`]).
+    fn elbow(&self, phi: Cs, side: f64) -> Elbow {
+        let g = &self.g;
+        let cr = cross2(&g.t2, &rz(phi, &g.v));
+        let side_sign = if side >= 0.0 { 1.0 } else { -1.0 };
+        if -cr * side_sign * g.up_sign >= 0.0 {
+            Elbow::Up
+        } else {
+            Elbow::Down
+        }
+    }
+
+    /// Wrist flag from axis 6 in the link-4 frame (see [`Wrist`]).
+    fn wrist(&self, v5: &Vector3<f64>) -> Wrist {
+        let z5 = self.g.r4.column(2);
+        let triple = -v5.y * z5.x + v5.x * z5.y;
+        if triple * self.g.wrist_sign >= 0.0 {
+            Wrist::NoFlip
+        } else {
+            Wrist::Flip
+        }
+    }
+}
+
+/// The distinct joint rotations of the raw solutions, per lane: the atan2 of each (cos, sin), four at a time
+/// (`wide`'s vector atan2, Agner Fog's vector class library algorithm: a few ulp, and several times faster than the
+/// scalar library call).
+pub(super) fn angles(raw: &RawSet) -> [f64; LANES] {
+    let mut out = [0.0; LANES];
+    let k = raw.nl.div_ceil(4).min(LANES / 4);
+    for c in 0..k {
+        let r = 4 * c..4 * c + 4;
+        let y = f64x4::from([
+            raw.ls[r.start],
+            raw.ls[r.start + 1],
+            raw.ls[r.start + 2],
+            raw.ls[r.start + 3],
+        ]);
+        let x = f64x4::from([
+            raw.lc[r.start],
+            raw.lc[r.start + 1],
+            raw.lc[r.start + 2],
+            raw.lc[r.start + 3],
+        ]);
+        out[r].copy_from_slice(&y.atan2(x).to_array());
+    }
+    out
+}
