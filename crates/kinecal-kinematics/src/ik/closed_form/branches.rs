@@ -79,6 +79,10 @@ fn planar_angle(from: &Vector3<f64>, to: &Vector3<f64>) -> Option<Cs> {
     }
 }
 
+/// Below this squared sine of the angle between axes 4 and 6 (≈ 1.8° apart), the spherical wrist's joints 4 and 6
+/// are solved one from the other (their sum is what the orientation fixes there); above it, independently.
+const WRIST_APART: f64 = 1e-3;
+
 /// Roots of `P cos θ + Q sin θ = R`.
 struct Roots {
     n: usize,
@@ -111,7 +115,8 @@ fn harmonic(p: f64, q: f64, r: f64, clamp: bool, clamp_abs: f64) -> Roots {
     if rho == 0.0 {
         return none();
     }
-    let mut x = r / rho;
+    let inv = 1.0 / rho;
+    let mut x = r * inv;
     if x.abs() > 1.0 {
         let beyond = x.abs() > 1.0 + if clamp { CLAMP } else { SLACK };
         if beyond && !(clamp && r.abs() - rho <= clamp_abs) {
@@ -119,7 +124,7 @@ fn harmonic(p: f64, q: f64, r: f64, clamp: bool, clamp_abs: f64) -> Roots {
         }
         x = x.signum();
     }
-    let (cp, sp) = (p / rho, q / rho);
+    let (cp, sp) = (p * inv, q * inv);
     let sa = (1.0 - x * x).max(0.0).sqrt();
     let a = Cs {
         c: cp * x - sp * sa,
@@ -295,11 +300,12 @@ impl ClosedForm {
         let rt_r6t = rt * g.r6.transpose();
         // Spherical wrist: columns 2 and 0 of R₀ᵀ·Rt·R₆ᵀ, turned into the joint-4 frame of each branch below (only
         // those two columns of the wrist rotation are used).
-        let (w2, w0) = if g.structure == Structure::SphericalWrist {
-            (r0.tr_mul(&rt_r6t.column(2)), r0.tr_mul(&rt_r6t.column(0)))
+        let w = if g.structure == Structure::SphericalWrist {
+            r0.tr_mul(&rt_r6t)
         } else {
-            (Vector3::zeros(), Vector3::zeros())
+            Matrix3::zeros()
         };
+        let (w2, w0) = (w.column(2).into_owned(), w.column(0).into_owned());
         for &c1 in &r1.cs[..r1.n] {
             let l1 = set.lane(c1);
             let x_l1 = rz_t(c1, &x_f1);
@@ -334,6 +340,10 @@ impl ClosedForm {
                         let c23 = c2.add(phi);
                         let m = g.r23.tr_mul(&rz_t(c23, &y2));
                         let m0 = g.r23.tr_mul(&rz_t(c23, &y0));
+                        // Axis 4 seen from the TCP side, Mwᵀ·e_z = Wᵀ·R_F4·e_z (W = R₀ᵀ·Rt·R₆ᵀ): joint 6 turns it
+                        // onto axis 4 seen from the joint-6 frame.
+                        let k6 =
+                            w.tr_mul(&rz(c1, &(g.ra * rz(c23, &g.r23.column(2).into_owned()))));
                         let r5 = wrist_roots(g, m.z, clamp);
                         if r5.n == 0 {
                             set.miss(r5.short, "the orientation is outside the wrist's range");
@@ -341,16 +351,38 @@ impl ClosedForm {
                         }
                         for &c5 in &r5.cs[..r5.n] {
                             let v5 = g.r4 * rz(c5, &g.a6);
-                            let c4 = planar_angle(&v5, &m).unwrap_or_else(|| Cs::of(theta_ref[3]));
-                            // Rz(θ₆) = (Rz(θ₄)·R₄·Rz(θ₅)·R₅)ᵀ·Mw: its first column from Mw's (only x and y).
-                            let p = rz_t(c5, &g.r4.tr_mul(&rz_t(c4, &m0)));
-                            // Only its atan2 is used: no need to normalise.
-                            let c6 = Cs {
-                                c: g.r5.column(0).dot(&p),
-                                s: g.r5.column(1).dot(&p),
-                            };
                             // |v5| = 1: the sine of the angle between axes 4 and 6.
                             let wsin2 = v5.xy().norm_squared();
+                            let (c4, c6) = if wsin2 >= WRIST_APART {
+                                // Joint 4 turns axis 6 (v5, joint-4 frame) onto m, joint 6 turns k6 onto axis 4
+                                // seen from the joint-6 frame: two independent planar angles, of which only the
+                                // atan2 is taken (no normalisation).
+                                let gv = g.r5.tr_mul(&rz_t(c5, &g.b));
+                                (
+                                    Cs {
+                                        c: dot2(&v5, &m),
+                                        s: cross2(&v5, &m),
+                                    },
+                                    Cs {
+                                        c: dot2(&k6, &gv),
+                                        s: cross2(&k6, &gv),
+                                    },
+                                )
+                            } else {
+                                // Near the wrist singularity only θ₄ + θ₆ is well defined: θ₄ from v5 (the
+                                // reference when axes 4 and 6 are aligned), θ₆ from it through
+                                // Rz(θ₆) = (Rz(θ₄)·R₄·Rz(θ₅)·R₅)ᵀ·Mw, the first column from Mw's (only x and y).
+                                let c4 =
+                                    planar_angle(&v5, &m).unwrap_or_else(|| Cs::of(theta_ref[3]));
+                                let p = rz_t(c5, &g.r4.tr_mul(&rz_t(c4, &m0)));
+                                (
+                                    c4,
+                                    Cs {
+                                        c: g.r5.column(0).dot(&p),
+                                        s: g.r5.column(1).dot(&p),
+                                    },
+                                )
+                            };
                             let lane = [l1, l2, l3, set.lane(c4), set.lane(c5), set.lane(c6)];
                             set.push(Raw {
                                 lane,
