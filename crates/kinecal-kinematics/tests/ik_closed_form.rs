@@ -375,6 +375,63 @@ fn unreachable_and_outside_limits() {
     );
 }
 
+/// Poses at a range of distances from the wrist singularity (q5 = 0 on the ABB IRB 120, axes 4 and 6 aligned),
+/// on both sides of the angle where the solver switches from solving joints 4 and 6 independently to solving one
+/// from the other (≈ 1.8°): every solution exact, the pose's own joints among them (from 1e-3 rad on), flagged
+/// singular when the sine is below the tolerance asked and, close to the singularity, not when it is above. (Closer than ~1e-5 rad, joint 5 itself, a near-double root of its
+/// equation, carries ~1e-16 / sin θ₅ of rounding: exactly at the singularity see `singular_targets`.)
+#[test]
+fn round_trips_near_the_wrist_singularity() {
+    let robot = builtin::load("abb_irb120").unwrap();
+    let ik = ClosedForm::new(&robot).unwrap();
+    let prog = program(&robot);
+    let per = periods(&robot);
+    let mut rng = Rng(7);
+    let mut sols = Solutions::new(6);
+    for d in [
+        1e-5, 1e-4, 1e-3, 0.02, 0.03, 0.0316, 0.0317, 0.033, 0.05, 0.2,
+    ] {
+        for sign in [1.0, -1.0] {
+            for _ in 0..50 {
+                let mut q = rng.joints(&robot);
+                q[4] = sign * d;
+                let t = fk(&prog, &q);
+                for (tol, flagged) in [(0.5 * d, false), (2.0 * d, true)] {
+                    let o = ClosedFormOptions {
+                        singular_tolerance: tol,
+                        ..Default::default()
+                    };
+                    ik.solve(&t, &o, &mut sols).unwrap();
+                    let mut found = false;
+                    for (s, info) in sols.iter() {
+                        let (dp, dr) = fk(&prog, s).distance_to(&t);
+                        assert!(
+                            dp <= 1e-9 && dr <= 1e-9,
+                            "d = {d}: {q:?} → {s:?}: {dp:e} m, {dr:e} rad"
+                        );
+                        if same_up_to_turns(s, &q, &per, 1e-6) {
+                            found = true;
+                            if flagged {
+                                assert!(
+                                    info.singular,
+                                    "d = {d}, tolerance {tol}: {q:?} not flagged"
+                                );
+                            } else if d <= 1e-3 {
+                                // (Shoulder and elbow are not within 5e-4 of singular on these poses.)
+                                assert!(!info.singular, "d = {d}, tolerance {tol}: {q:?} flagged");
+                            }
+                        }
+                    }
+                    // Closer to the singularity θ₄ and θ₆ are ill-conditioned on their own (their sum is not).
+                    if d >= 1e-3 {
+                        assert!(found, "d = {d}: {q:?} not among {:?}", sols.joints());
+                    }
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn singular_targets() {
     // Wrist singularity (q5 = 0 on the ABB IRB 120): flagged, exact, joint 4 kept at the reference.
