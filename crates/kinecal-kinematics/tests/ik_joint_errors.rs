@@ -138,6 +138,74 @@ fn closed_form_of_a_compliant_robot_reaches_the_target() {
     assert!(same_up_to_turns(sols.q(0), &q, &per, 1e-9));
 }
 
+/// With limits, the closed form through the layer inverts only the branches whose effective values are within the
+/// limits widened by the largest deflection assumed: the solutions are exactly those of the solve without limits
+/// whose readings are inside them (compliances 1× and 20× Icli's, deflections up to ~0.05 rad).
+#[test]
+fn closed_form_through_the_layer_with_limits_loses_no_solution() {
+    for scale in [1.0, 20.0] {
+        let robot = compliant(&nominal(), scale);
+        let solver = IkSolver::new(&robot).unwrap();
+        let per = periods(&robot);
+        let mut rng = Rng(11);
+        let mut ws = solver.workspace();
+        let (mut with, mut without) = (Solutions::new(6), Solutions::new(6));
+        let free = IkOptions {
+            closed_form: kinecal_kinematics::ik::ClosedFormOptions {
+                limits: false,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let (mut total, mut deflection) = (0, 0.0f64);
+        for i in 0..POSES / 4 {
+            let q = rng.joints(&robot);
+            deflection = deflection.max(max_deflection(&robot, &q));
+            let t = full_fk(&robot, &q);
+            let n = solver
+                .solve(&t, &IkOptions::default(), &mut ws, &mut with)
+                .unwrap_or_else(|e| panic!("pose {i}: {e}"));
+            solver.solve(&t, &free, &mut ws, &mut without).unwrap();
+            // Some turn of every joint inside its limits.
+            let inside: Vec<&[f64]> = without
+                .iter()
+                .map(|(s, _)| s)
+                .filter(|s| {
+                    s.iter()
+                        .zip(robot.joint_limits())
+                        .zip(&per)
+                        .all(|((&v, l), p)| {
+                            l.is_none_or(|(lo, hi)| {
+                                let k = ((lo - 1e-10 - v) / p).ceil();
+                                v + k * p <= hi + 1e-10
+                            })
+                        })
+                })
+                .collect();
+            assert_eq!(
+                n,
+                inside.len(),
+                "scale {scale}, pose {i}: {:?}",
+                with.joints()
+            );
+            for s in inside {
+                assert!(
+                    with.iter()
+                        .any(|(w, _)| same_up_to_turns(w, s, &per, 1e-12)),
+                    "scale {scale}, pose {i}: {s:?} missing from {:?}",
+                    with.joints()
+                );
+            }
+            total += n;
+        }
+        assert!(total > POSES / 4, "scale {scale}: {total} solutions");
+        assert!(
+            deflection > 1e-3 * scale,
+            "scale {scale}: {deflection:e} rad"
+        );
+    }
+}
+
 #[test]
 fn calibrated_compliant_robot_numerical_solutions_reach_the_target() {
     let robot = compliant(&calibrated_geometry(), 1.0);

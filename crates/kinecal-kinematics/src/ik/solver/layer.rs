@@ -46,10 +46,36 @@ impl IkSolver {
         let nj = self.n_joints();
         std::mem::swap(out, &mut ws.geo);
         out.reset(nj);
-        let m = ws.geo.len();
-        if m == 0 {
+        let found = ws.geo.len();
+        if found == 0 {
             return Ok(0);
         }
+        if closed && opts.closed_form.limits {
+            // Closed-form branches with a joint outside its limits by more than the deflections can be (see
+            // [`LAYER_MARGIN`]) cannot have their readings inside: not inverted (when none is left, every branch
+            // is, for the error to name the reading outside).
+            for (q, info) in ws.geo.iter() {
+                let inside = q.iter().zip(&layer.maps).all(|(&v, map)| match map.limits {
+                    None => true,
+                    Some((lo, hi)) => {
+                        let wide = Some((lo - LAYER_MARGIN, hi + LAYER_MARGIN));
+                        if map.period.is_finite() {
+                            map.nearest_within(v, v, wide).is_some()
+                        } else {
+                            v >= lo - LAYER_MARGIN && v <= hi + LAYER_MARGIN
+                        }
+                    }
+                });
+                if inside {
+                    out.push(q, *info);
+                }
+            }
+            if !out.is_empty() && out.len() < found {
+                std::mem::swap(out, &mut ws.geo);
+            }
+            out.reset(nj);
+        }
+        let m = ws.geo.len();
         ws.lq.resize(m * nj, 0.0);
         ws.rep.resize(
             m,
@@ -160,7 +186,7 @@ impl IkSolver {
         if out.is_empty() {
             if let Some((joint, value, min, max)) = violation {
                 return Err(IkError::OutsideLimits {
-                    solutions: m,
+                    solutions: found,
                     joint,
                     value,
                     min,
