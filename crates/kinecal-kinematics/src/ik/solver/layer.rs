@@ -29,8 +29,9 @@ impl IkSolver {
     /// for all of them at once; each kept if the inversion converged, the full forward kinematics at the readings
     /// meets the numerical tolerances, and the readings are inside the limits. `closed`: the geometric solutions
     /// are closed-form branches without limits, and turns are chosen here as the closed-form options ask
-    /// (nearest to the reference, or all inside the limits); otherwise each reading keeps its turn unless it lies
-    /// outside the limits and a whole turn brings it inside.
+    /// (nearest to the reference, or all inside the limits), and with limits a branch that is outside them by more
+    /// than [`LAYER_MARGIN`] is not inverted; otherwise each reading keeps its turn unless it lies outside the
+    /// limits and a whole turn brings it inside.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn through_layer(
         &self,
