@@ -15,13 +15,15 @@
 //! the reading map (offsets, gains, turns) and the joint limits.
 
 mod branches;
+mod roots;
 
 use super::chain::{JointChain, JointMap};
 use super::error::{IkError, IkResult};
 use super::structure::{Geometry, Structure, StructureTolerance};
 use super::{SolutionInfo, Solutions, Target};
 use crate::robot::Robot;
-use branches::{angles, Cs};
+use branches::angles;
+use roots::Cs;
 
 /// Which turns of a joint (q + k·2π/gain) are returned.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
