@@ -11,15 +11,19 @@
 //! rotation.
 //!
 //! Every equation is of the form `P cos θ + Q sin θ = R`, solved without inverse trigonometric functions until the
-//! final `atan2` of each joint.
+//! final `atan2` of each joint. The enumeration of the branches is in `closed_form/branches.rs`; here the options,
+//! the reading map (offsets, gains, turns) and the joint limits.
+
+mod branches;
+mod roots;
 
 use super::chain::{JointChain, JointMap};
 use super::error::{IkError, IkResult};
 use super::structure::{Geometry, Structure, StructureTolerance};
-use super::{Configuration, Elbow, Shoulder, SolutionInfo, Solutions, Target, Wrist};
+use super::{SolutionInfo, Solutions, Target};
 use crate::robot::Robot;
-use nalgebra::{Matrix3, Point3, Vector3};
-use wide::f64x4;
+use branches::angles;
+use roots::Cs;
 
 /// Which turns of a joint (q + k·2π/gain) are returned.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -82,219 +86,6 @@ pub struct ClosedForm {
     g: Geometry,
 }
 
-/// `(cos θ, sin θ)`.
-#[derive(Clone, Copy, Debug)]
-struct Cs {
-    c: f64,
-    s: f64,
-}
-
-impl Cs {
-    /// The angle sum `a + b`.
-    #[inline]
-    fn add(self, b: Cs) -> Cs {
-        Cs {
-            c: self.c * b.c - self.s * b.s,
-            s: self.s * b.c + self.c * b.s,
-        }
-    }
-    fn of(t: f64) -> Cs {
-        let (s, c) = t.sin_cos();
-        Cs { c, s }
-    }
-    /// The angle of the (unnormalised) direction (c, s); `None` for a zero vector.
-    #[inline]
-    fn from_xy(c: f64, s: f64) -> Option<Cs> {
-        let h2 = c * c + s * s;
-        (h2 > 0.0).then(|| {
-            let k = 1.0 / h2.sqrt();
-            Cs { c: c * k, s: s * k }
-        })
-    }
-}
-
-/// `Rz(θ)·v`.
-#[inline]
-fn rz(a: Cs, v: &Vector3<f64>) -> Vector3<f64> {
-    Vector3::new(a.c * v.x - a.s * v.y, a.s * v.x + a.c * v.y, v.z)
-}
-
-/// `Rz(−θ)·v`.
-#[inline]
-fn rz_t(a: Cs, v: &Vector3<f64>) -> Vector3<f64> {
-    Vector3::new(a.c * v.x + a.s * v.y, a.c * v.y - a.s * v.x, v.z)
-}
-
-/// `M·Rz(θ)`.
-#[inline]
-fn mul_rz(m: &Matrix3<f64>, a: Cs) -> Matrix3<f64> {
-    let c0 = m.column(0) * a.c + m.column(1) * a.s;
-    let c1 = m.column(1) * a.c - m.column(0) * a.s;
-    Matrix3::from_columns(&[c0, c1, m.column(2).into_owned()])
-}
-
-#[inline]
-fn cross2(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    a.x * b.y - a.y * b.x
-}
-
-#[inline]
-fn dot2(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    a.x * b.x + a.y * b.y
-}
-
-/// The rotation about z taking the xy part of `from` to that of `to`; `None` if `from` has none.
-#[inline]
-fn planar_angle(from: &Vector3<f64>, to: &Vector3<f64>) -> Option<Cs> {
-    if from.xy().norm_squared() < 1e-24 * from.norm_squared().max(1e-300) {
-        None
-    } else {
-        Cs::from_xy(dot2(from, to), cross2(from, to))
-    }
-}
-
-/// Roots of `P cos θ + Q sin θ = R`.
-struct Roots {
-    n: usize,
-    cs: [Cs; 2],
-    /// sin α (α: half the angle between the roots): 0 at a double root.
-    sine: f64,
-    /// By how much |R| exceeds the amplitude when there is no root (0 otherwise), in the equation's units.
-    short: f64,
-}
-
-/// Relative slack: `|R| / amplitude` up to 1 + this counts as a double root (a target exactly on a boundary).
-const SLACK: f64 = 1e-12;
-/// Relative range clamped when seeding (see [`harmonic`]).
-const CLAMP: f64 = 0.05;
-/// Absolute range (m) of the joint-1 equation clamped when seeding: the wrist point this close to the cylinder the
-/// lateral offset excludes.
-const SHOULDER_CLAMP: f64 = 5e-3;
-
-/// With `clamp`, an equation slightly out of range (|R| up to 1 + [`CLAMP`] × amplitude, or up to `clamp_abs` above
-/// it) gets the double root at the boundary instead of none: seeds for a neighbouring model (a calibrated arm
-/// reaching a little further, or with its wrist centre on the other side of axis 1 near the shoulder singularity).
-fn harmonic(p: f64, q: f64, r: f64, clamp: bool, clamp_abs: f64) -> Roots {
-    let rho = (p * p + q * q).sqrt();
-    let none = || Roots {
-        n: 0,
-        cs: [Cs { c: 1.0, s: 0.0 }; 2],
-        sine: 0.0,
-        short: r.abs() - rho,
-    };
-    if rho == 0.0 {
-        return none();
-    }
-    let mut x = r / rho;
-    if x.abs() > 1.0 {
-        let beyond = x.abs() > 1.0 + if clamp { CLAMP } else { SLACK };
-        if beyond && !(clamp && r.abs() - rho <= clamp_abs) {
-            return none();
-        }
-        x = x.signum();
-    }
-    let (cp, sp) = (p / rho, q / rho);
-    let sa = (1.0 - x * x).max(0.0).sqrt();
-    let a = Cs {
-        c: cp * x - sp * sa,
-        s: sp * x + cp * sa,
-    };
-    let b = Cs {
-        c: cp * x + sp * sa,
-        s: sp * x - cp * sa,
-    };
-    Roots {
-        n: if sa == 0.0 { 1 } else { 2 },
-        cs: [a, b],
-        sine: sa,
-        short: 0.0,
-    }
-}
-
-/// One closed-form solution in joint rotations θ, as (cos, sin) pairs — the last one of each branch only up to a
-/// positive factor, as only its atan2 is taken — before the reading map.
-#[derive(Clone, Copy, Debug)]
-struct Raw {
-    cs: [Cs; 6],
-    config: Configuration,
-    singular: bool,
-}
-
-/// Up to 8 raw solutions and, if there is none, why.
-struct RawSet {
-    n: usize,
-    sol: [Raw; 8],
-    short: f64,
-    why: &'static str,
-}
-
-impl RawSet {
-    fn push(&mut self, r: Raw) {
-        if self.n < 8 {
-            self.sol[self.n] = r;
-            self.n += 1;
-        }
-    }
-    fn miss(&mut self, short: f64, why: &'static str) {
-        if self.n == 0 && (self.why.is_empty() || short < self.short) {
-            self.short = short;
-            self.why = why;
-        }
-    }
-}
-
-/// Joint-1 roots for the shoulder point `x_f1` (joint-1 frame), or a free joint 1 at the reference.
-fn shoulder_roots(g: &Geometry, x: &Vector3<f64>, ref1: f64, clamp: bool) -> Roots {
-    let a = &g.a2;
-    let p = a.x * x.x + a.y * x.y;
-    let q = a.x * x.y - a.y * x.x;
-    let r = g.c1 - a.z * x.z;
-    let rho = (p * p + q * q).sqrt();
-    let scale = x.norm().max(1.0);
-    if rho <= 1e-12 * scale && r.abs() <= 1e-12 * scale {
-        // The shoulder point is on axis 1 (no lateral offset): every θ₁ is a solution.
-        return Roots {
-            n: 1,
-            cs: [Cs::of(ref1); 2],
-            sine: 0.0,
-            short: 0.0,
-        };
-    }
-    harmonic(p, q, r, clamp, SHOULDER_CLAMP)
-}
-
-/// Joints 2 and 3 for the arm point `u` (joint-2 frame): the roots φ = s₂·θ₃, θ₂ for each, and the shortfall
-/// (m) when there is none.
-fn arm_roots(g: &Geometry, u: &Vector3<f64>, clamp: bool) -> (Roots, [Cs; 2], f64) {
-    let (t, v) = (&g.t2, &g.v);
-    let k = t.x * v.x + t.y * v.y;
-    let l = t.y * v.x - t.x * v.y;
-    let m = 0.5 * (u.xy().norm_squared() - t.xy().norm_squared() - v.xy().norm_squared());
-    let roots = harmonic(k, l, m, clamp, 0.0);
-    let mut th2 = [Cs { c: 1.0, s: 0.0 }; 2];
-    for i in 0..roots.n {
-        let w = rz(roots.cs[i], v);
-        let gv = Vector3::new(t.x + w.x, t.y + w.y, 0.0);
-        th2[i] = planar_angle(&gv, u).unwrap_or(th2[i]);
-    }
-    // Shortfall in metres: outside the annulus |t| − |v| ≤ |u| ≤ |t| + |v|.
-    let (ul, tl, vl) = (u.xy().norm(), t.xy().norm(), v.xy().norm());
-    let short = (ul - tl - vl).max((tl - vl).abs() - ul).max(0.0);
-    (roots, th2, short)
-}
-
-/// Joint-5 roots for `b · Rz(θ₅)·a6 = mz`.
-fn wrist_roots(g: &Geometry, mz: f64, clamp: bool) -> Roots {
-    let (b, a) = (&g.b, &g.a6);
-    harmonic(
-        b.x * a.x + b.y * a.y,
-        b.y * a.x - b.x * a.y,
-        mz - b.z * a.z,
-        clamp,
-        0.0,
-    )
-}
-
 impl ClosedForm {
     /// The closed form of `robot` at its current parameter values, with the default [`StructureTolerance`].
     ///
@@ -330,7 +121,7 @@ impl ClosedForm {
     }
 
     /// Every solution for `target` (world frame), with its configuration flags, written into `out` (cleared
-    /// first) in order of [`Configuration::index`]; returns how many.
+    /// first) in order of [`Configuration::index`](super::Configuration::index); returns how many.
     ///
     /// # Errors
     /// [`IkError::Unreachable`] if no branch reaches the target (with the shortfall); [`IkError::OutsideLimits`] if
@@ -400,7 +191,7 @@ impl ClosedForm {
                 distance: raw.short.max(0.0),
             });
         }
-        let theta = angles(&raw);
+        let lanes = angles(&raw);
         // In order of configuration index (a counting sort; a merged pair with equal flags keeps both).
         let mut count = [0usize; 9];
         let mut index = [0u8; 8];
@@ -436,7 +227,7 @@ impl ClosedForm {
             let mut q = [0.0; 6];
             let mut ok = true;
             for (j, jm) in self.g.joints.iter().enumerate() {
-                let q0 = jm.reading(theta[i][j]);
+                let q0 = jm.reading(lanes[r.lane[j] as usize]);
                 let limits = if opts.limits { jm.limits } else { None };
                 match jm.nearest_within(q0, reference[j], limits) {
                     Some(v) => q[j] = v,
@@ -482,228 +273,6 @@ impl ClosedForm {
         }
         Ok(out.len())
     }
-
-    /// The raw solutions (rotations θ, flags) of `target`.
-    fn raw(
-        &self,
-        target: &Target,
-        reference: &[f64; 6],
-        sing_tol: f64,
-        clamp: bool,
-        joint1: Option<Cs>,
-    ) -> RawSet {
-        let g = &self.g;
-        let theta_ref: [f64; 6] =
-            std::array::from_fn(|j| g.joints[j].gain * reference[j] + g.joints[j].offset);
-        let mut set = RawSet {
-            n: 0,
-            sol: [Raw {
-                cs: [Cs { c: 1.0, s: 0.0 }; 6],
-                config: Configuration::from_index(0),
-                singular: false,
-            }; 8],
-            short: 0.0,
-            why: "",
-        };
-        let rt = &target.rotation;
-        let x_world = rt * g.x_tcp + target.position;
-        let x_f1 = g.c0_inv.transform_point(&Point3::from(x_world)).coords;
-        let r1 = match joint1 {
-            Some(c) => Roots {
-                n: 1,
-                cs: [c, c],
-                sine: 1.0,
-                short: 0.0,
-            },
-            None => shoulder_roots(g, &x_f1, theta_ref[0], clamp),
-        };
-        if r1.n == 0 {
-            set.miss(
-                r1.short,
-                "the wrist point is closer to axis 1 than the arm's lateral offset allows",
-            );
-            return set;
-        }
-        let r0 = *g.c0.rotation.matrix();
-        let rt_r6t = rt * g.r6.transpose();
-        for &c1 in &r1.cs[..r1.n] {
-            let x_l1 = rz_t(c1, &x_f1);
-            let side = g.m.dot(&x_l1);
-            let shoulder = if side * g.front_sign >= 0.0 {
-                Shoulder::Front
-            } else {
-                Shoulder::Back
-            };
-            let sing1 = r1.sine < sing_tol;
-            let r_l1 = mul_rz(&r0, c1);
-            match g.structure {
-                Structure::SphericalWrist => {
-                    let u = g.ra.transpose() * (x_l1 - g.ta);
-                    let (r23, th2, short) = arm_roots(g, &u, clamp);
-                    if r23.n == 0 {
-                        set.miss(short, "the wrist centre is outside the reach of the arm");
-                        continue;
-                    }
-                    let r_l1a = r_l1 * g.ra;
-                    for k in 0..r23.n {
-                        let phi = r23.cs[k];
-                        let elbow = self.elbow(phi, side);
-                        let c2 = th2[k];
-                        let c3 = Cs {
-                            c: phi.c,
-                            s: g.s2 * phi.s,
-                        };
-                        // R_L3·R(C₃) = R_L1·R(C₁)·Rz(θ₂ + φ)·R(C₂)·R(C₃): axes 2 ∥ 3 (R(C₂)·Rz(θ₃) = Rz(φ)·R(C₂)).
-                        let r_f4 = mul_rz(&r_l1a, c2.add(phi)) * g.r23;
-                        let mw = r_f4.transpose() * rt_r6t;
-                        let m = mw.column(2).into_owned();
-                        let m0 = mw.column(0).into_owned();
-                        let r5 = wrist_roots(g, m.z, clamp);
-                        if r5.n == 0 {
-                            set.miss(r5.short, "the orientation is outside the wrist's range");
-                            continue;
-                        }
-                        for &c5 in &r5.cs[..r5.n] {
-                            let v5 = g.r4 * rz(c5, &g.a6);
-                            let c4 = planar_angle(&v5, &m).unwrap_or(Cs::of(theta_ref[3]));
-                            // Rz(θ₆) = (Rz(θ₄)·R₄·Rz(θ₅)·R₅)ᵀ·Mw: its first column from Mw's.
-                            let n0 =
-                                g.r5.transpose() * rz_t(c5, &(g.r4.transpose() * rz_t(c4, &m0)));
-                            // Only its atan2 is used: no need to normalise.
-                            let c6 = Cs { c: n0.x, s: n0.y };
-                            // |v5| = 1: the sine of the angle between axes 4 and 6.
-                            let wsin2 = v5.xy().norm_squared();
-                            set.push(Raw {
-                                cs: [c1, c2, c3, c4, c5, c6],
-                                config: Configuration {
-                                    shoulder,
-                                    elbow,
-                                    wrist: self.wrist(&v5),
-                                },
-                                singular: sing1
-                                    || r23.sine < sing_tol
-                                    || wsin2 < sing_tol * sing_tol,
-                            });
-                        }
-                    }
-                }
-                Structure::ThreeParallel => {
-                    let e4 = r_l1 * g.a2 * g.s23;
-                    let z6 = rt_r6t.column(2).into_owned();
-                    let r5 = wrist_roots(g, e4.dot(&z6), clamp);
-                    if r5.n == 0 {
-                        set.miss(r5.short, "the orientation is outside the wrist's range");
-                        continue;
-                    }
-                    let k6 = rt_r6t.transpose() * e4;
-                    for &c5 in &r5.cs[..r5.n] {
-                        let gv = g.r5.transpose() * rz_t(c5, &g.b);
-                        let c6 = planar_angle(&k6, &gv).unwrap_or(Cs::of(theta_ref[5]));
-                        let rot = |c: Cs| {
-                            super::chain::Iso::from_parts(
-                                nalgebra::Translation3::identity(),
-                                nalgebra::Rotation3::from_matrix_unchecked(mul_rz(
-                                    &Matrix3::identity(),
-                                    c,
-                                )),
-                            )
-                        };
-                        let t_target = super::chain::Iso::from_parts(
-                            nalgebra::Translation3::from(target.position),
-                            nalgebra::Rotation3::from_matrix_unchecked(*rt),
-                        );
-                        let l4 = t_target
-                            * g.c6_inv
-                            * rot(Cs { c: c6.c, s: -c6.s })
-                            * g.c5_inv
-                            * rot(Cs { c: c5.c, s: -c5.s })
-                            * g.c4_inv;
-                        let w_f1 = g
-                            .c0_inv
-                            .transform_point(&Point3::from(l4.translation.vector));
-                        let u = g.ra.transpose() * (rz_t(c1, &w_f1.coords) - g.ta);
-                        let (r23, th2, short) = arm_roots(g, &u, clamp);
-                        if r23.n == 0 {
-                            set.miss(short, "the wrist is outside the reach of the arm");
-                            continue;
-                        }
-                        let v5 = g.r4 * rz(c5, &g.a6);
-                        let wsin2 = v5.xy().norm_squared();
-                        for k in 0..r23.n {
-                            let phi = r23.cs[k];
-                            let c2 = th2[k];
-                            let c3 = Cs {
-                                c: phi.c,
-                                s: g.s2 * phi.s,
-                            };
-                            let r_f4 = mul_rz(&(r_l1 * g.ra), c2.add(phi)) * g.r23;
-                            let m4 = r_f4.transpose() * l4.rotation.matrix();
-                            let c4 = Cs {
-                                c: m4[(0, 0)],
-                                s: m4[(1, 0)],
-                            };
-                            set.push(Raw {
-                                cs: [c1, c2, c3, c4, c5, c6],
-                                config: Configuration {
-                                    shoulder,
-                                    elbow: self.elbow(phi, side),
-                                    wrist: self.wrist(&v5),
-                                },
-                                singular: sing1
-                                    || r23.sine < sing_tol
-                                    || wsin2 < sing_tol * sing_tol,
-                            });
-                        }
-                    }
-                }
-            }
-        }
-        set
-    }
-
-    /// Elbow flag of the planar root `φ` on the shoulder side `side` (see [`Elbow`]).
-    fn elbow(&self, phi: Cs, side: f64) -> Elbow {
-        let g = &self.g;
-        let cr = cross2(&g.t2, &rz(phi, &g.v));
-        let side_sign = if side >= 0.0 { 1.0 } else { -1.0 };
-        if -cr * side_sign * g.up_sign >= 0.0 {
-            Elbow::Up
-        } else {
-            Elbow::Down
-        }
-    }
-
-    /// Wrist flag from axis 6 in the link-4 frame (see [`Wrist`]).
-    fn wrist(&self, v5: &Vector3<f64>) -> Wrist {
-        let z5 = self.g.r4.column(2);
-        let triple = -v5.y * z5.x + v5.x * z5.y;
-        if triple * self.g.wrist_sign >= 0.0 {
-            Wrist::NoFlip
-        } else {
-            Wrist::Flip
-        }
-    }
-}
-
-/// The joint rotations of every raw solution: the atan2 of each (cos, sin), four at a time (`wide`'s vector atan2,
-/// Agner Fog's vector class library algorithm: a few ulp, and several times faster than the scalar library call).
-fn angles(raw: &RawSet) -> [[f64; 6]; 8] {
-    let mut ys = [0.0; 48];
-    let mut xs = [1.0; 48];
-    for i in 0..raw.n {
-        for j in 0..6 {
-            ys[6 * i + j] = raw.sol[i].cs[j].s;
-            xs[6 * i + j] = raw.sol[i].cs[j].c;
-        }
-    }
-    let mut out = [0.0; 48];
-    let k = (6 * raw.n).div_ceil(4);
-    for c in 0..k {
-        let y = f64x4::from([ys[4 * c], ys[4 * c + 1], ys[4 * c + 2], ys[4 * c + 3]]);
-        let x = f64x4::from([xs[4 * c], xs[4 * c + 1], xs[4 * c + 2], xs[4 * c + 3]]);
-        out[4 * c..4 * c + 4].copy_from_slice(&y.atan2(x).to_array());
-    }
-    std::array::from_fn(|i| std::array::from_fn(|j| out[6 * i + j]))
 }
 
 /// Every combination of the per-joint turns.
