@@ -225,13 +225,20 @@ fn bench(c: &mut Criterion) {
     for n in [80usize, 10_000] {
         let model = compliance_problem(n, 3);
         let counting = Counting(&*model, Default::default(), Default::default());
-        identify(&counting, &Options::default()).unwrap();
+        let t0 = std::time::Instant::now();
+        let solved = identify(&counting, &Options::default()).unwrap();
+        let total = t0.elapsed();
         eprintln!(
-            "n = {n}, 3 points: one identification = {} residual and {} normal-equation evaluations",
-            counting.1.get(),
-            counting.2.get()
+            "n = {n}, 3 points: one identification ({:.2} ms) = {} residual ({:.2} ms) and {} normal-equation \
+             ({:.2} ms) evaluations",
+            total.as_secs_f64() * 1e3,
+            counting.1.get().0,
+            counting.1.get().1.as_secs_f64() * 1e3,
+            counting.2.get().0,
+            counting.2.get().1.as_secs_f64() * 1e3,
         );
-        let x: Vec<f64> = model.parameters().iter().map(|p| p.value).collect();
+        // At the solution (non-zero compliances: the joint-error layer active in the residuals too).
+        let x = solved.x.clone();
         let free: Vec<usize> = (0..x.len())
             .filter(|&k| model.parameters()[k].identify)
             .collect();
@@ -326,12 +333,21 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-/// A model that counts its evaluations (residuals, normal equations).
+/// A model that counts and times its evaluations (residuals, normal equations).
 struct Counting<'a>(
     &'a (dyn Model + Send + Sync),
-    std::cell::Cell<usize>,
-    std::cell::Cell<usize>,
+    std::cell::Cell<(usize, std::time::Duration)>,
+    std::cell::Cell<(usize, std::time::Duration)>,
 );
+
+/// Count and time one call of `f` into `c`.
+fn counted<T>(c: &std::cell::Cell<(usize, std::time::Duration)>, f: impl FnOnce() -> T) -> T {
+    let t0 = std::time::Instant::now();
+    let out = f();
+    let (k, d) = c.get();
+    c.set((k + 1, d + t0.elapsed()));
+    out
+}
 
 impl Model for Counting<'_> {
     fn parameters(&self) -> &[kinecal_identify::Parameter] {
@@ -347,8 +363,7 @@ impl Model for Counting<'_> {
         self.0.sigmas()
     }
     fn residuals(&self, x: &[f64], r: &mut [f64]) -> kinecal_identify::Result<()> {
-        self.1.set(self.1.get() + 1);
-        self.0.residuals(x, r)
+        counted(&self.1, || self.0.residuals(x, r))
     }
     fn jacobian(
         &self,
@@ -367,8 +382,7 @@ impl Model for Counting<'_> {
         r: &mut [f64],
         gram: faer::MatMut<'_, f64>,
     ) -> kinecal_identify::Result<()> {
-        self.2.set(self.2.get() + 1);
-        self.0.normal_equations(x, free, w, r, gram)
+        counted(&self.2, || self.0.normal_equations(x, free, w, r, gram))
     }
 }
 

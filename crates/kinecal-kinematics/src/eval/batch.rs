@@ -95,7 +95,7 @@ fn for_each_recorded<S>(
 /// A function of its own, like [`Program::record_group`], so that its register allocation does not move with edits
 /// to the driver around it (inlined: 1–3 % more instructions per configuration after unrelated changes).
 #[inline(never)]
-fn group_rows<const R: usize>(
+pub(super) fn group_rows<const R: usize>(
     program: &Program,
     f: &FrameT<V4>,
     rec: &[[V4; 6]],

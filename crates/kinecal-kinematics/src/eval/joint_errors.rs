@@ -21,255 +21,50 @@
 //! `zⱼ·((Mₑ w) × a)` (translation, Mₑ the mass after it). Tool-frame parameters do not move the payload (it is given
 //! in the flange frame).
 
-use super::batch::{identification_jacobian_batch, joint_jacobian_batch};
-use super::joint_terms::{term_columns, Terms};
+//!
+//! # Evaluation
+//! One gravity pass per configuration gives the torques and all their derivatives ([`GravityPass`], SIMD over
+//! configurations); the geometric kernel then runs at the effective joints, and in the same sweep each
+//! configuration's rows get the joint-error part as one small product `col(rows × J') · D(J' × m)`: `colⱼ` the
+//! motion per unit value of joint j's element, read off the kernel's own record of that element, and `D` the
+//! derivatives of the joint deflections, `cⱼ ∂τⱼ/∂p` and `τⱼ` for `cⱼ` (the backlash and periodic factors of
+//! `joint_terms.rs` in the same matrix), over the J' joints with an active term.
+
+use super::batch::{group_rows, identification_jacobian_batch};
+use super::gravity_pass::{GravityPass, Lanes, PassScratch};
+use super::joint_terms::{TermCol, Terms};
 use super::joints::check_joints;
-use super::program::Program;
+use super::lane::{JAC_LANES, V4};
+use super::program::{Program, NONE};
+use super::workspace::Workspace;
 use super::JacobianKind;
-use crate::error::{check_len, invalid, invalid_field, Result};
-use crate::robot::{GravityModel, Motion, Robot, Source};
+use crate::error::{check_len, invalid, Result};
+use crate::robot::{Robot, Source};
 
-type V3 = [f64; 3];
-
-#[inline(always)]
-fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-#[inline(always)]
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-#[inline(always)]
-fn axpy(s: f64, x: V3, y: V3) -> V3 {
-    [y[0] + s * x[0], y[1] + s * x[1], y[2] + s * x[2]]
+/// The compliant joints a call needs (`c ≠ 0`, or `c` among `columns`), with their compliance value.
+fn compliant_joints(robot: &Robot, values: &[f64], columns: &[usize]) -> Vec<(usize, f64)> {
+    let Some(g) = robot.gravity() else {
+        return Vec::new();
+    };
+    g.compliance
+        .iter()
+        .enumerate()
+        .filter_map(|(j, c)| c.map(|p| (j, p)))
+        .filter(|&(_, p)| values[p] != 0.0 || columns.contains(&p))
+        .map(|(j, p)| (j, values[p]))
+        .collect()
 }
 
-/// What a Jacobian column differentiates, for the joint-error layer.
-#[derive(Clone, Copy)]
-enum Col {
-    /// A parameter the chain does not depend on (outside the span of the gravity pass).
-    Other,
-    /// The value of element `elem`; `gain_of`: the element's gain parameter (factor: the joint reading).
-    Elem { elem: usize, gain_of: Option<usize> },
-    /// The compliance of joint `j`.
-    Compliance(usize),
-}
-
-/// The gravity pass of one robot at fixed parameter values: scratch space and the column plan.
-struct Pass<'a> {
-    robot: &'a Robot,
-    g: &'a GravityModel,
-    values: &'a [f64],
-    /// Upward acceleration `a = −g` (world frame).
-    acc: V3,
-    /// Per element before the tool: rotation (world ← element frame, columns are the axes) and origin.
-    rot: Vec<[V3; 3]>,
-    org: Vec<V3>,
-    /// Per element: mass attached after it (kg) and its first moment (kg·m, world frame), then suffix sums.
-    m: Vec<f64>,
-    s: Vec<V3>,
-    cols: Vec<Col>,
-    /// Per element: `Some((sin, cos))` of a constant rotation, `Some((value, 0))` of a constant translation (they do
-    /// not change between configurations); `None` for a joint element.
-    consts: Vec<Option<(f64, f64)>>,
-}
-
-impl<'a> Pass<'a> {
-    fn new(robot: &'a Robot, values: &'a [f64], columns: &[usize]) -> Result<Pass<'a>> {
-        let g = robot
-            .gravity()
-            .ok_or_else(|| invalid("the robot has no gravity model"))?;
-        if values.len() != robot.parameters().len() {
-            return Err(crate::error::shape(
-                "values",
-                format!("length {} (one per parameter)", robot.parameters().len()),
-                values.len().to_string(),
-            ));
-        }
-        for (j, c) in g.compliance.iter().enumerate() {
-            if c.is_some() {
-                let e = robot.elements()[g.joint_elem[j]];
-                if let Source::Joint { gain, .. } = e.source {
-                    if values[gain] == 0.0 {
-                        return Err(invalid_field(
-                            robot.parameters()[gain].name.clone(),
-                            "a joint with a compliance term needs a non-zero gain",
-                        ));
-                    }
-                }
-            }
-        }
-        let ne = robot.tool_start();
-        let mut cols = vec![Col::Other; columns.len()];
-        for (k, &p) in columns.iter().enumerate() {
-            if let Some(j) = g.compliance.iter().position(|c| *c == Some(p)) {
-                cols[k] = Col::Compliance(j);
-                continue;
-            }
-            for (e, el) in robot.elements()[..ne].iter().enumerate() {
-                match el.source {
-                    Source::Param(q) if q == p => {
-                        cols[k] = Col::Elem {
-                            elem: e,
-                            gain_of: None,
-                        }
-                    }
-                    Source::Joint { joint, offset, .. } if offset == p => {
-                        let _ = joint;
-                        cols[k] = Col::Elem {
-                            elem: e,
-                            gain_of: None,
-                        }
-                    }
-                    Source::Joint { joint, gain, .. } if gain == p => {
-                        cols[k] = Col::Elem {
-                            elem: e,
-                            gain_of: Some(joint),
-                        }
-                    }
-                    _ => {}
-                }
-            }
-        }
-        let gv = g.gravity;
-        let consts = robot.elements()[..ne]
-            .iter()
-            .map(|el| match (el.source, el.motion) {
-                (Source::Param(p), Motion::Rotation) => Some(values[p].sin_cos()),
-                (Source::Param(p), Motion::Translation) => Some((values[p], 0.0)),
-                _ => None,
-            })
-            .collect();
-        Ok(Pass {
-            consts,
-            robot,
-            g,
-            values,
-            acc: [-gv[0], -gv[1], -gv[2]],
-            rot: vec![[[0.0; 3]; 3]; ne],
-            org: vec![[0.0; 3]; ne],
-            m: vec![0.0; ne + 1],
-            s: vec![[0.0; 3]; ne + 1],
-            cols,
+/// Gain value of joint j (1 for a joint whose element has none).
+fn gain_of(robot: &Robot, values: &[f64], j: usize) -> f64 {
+    robot
+        .elements()
+        .iter()
+        .find_map(|el| match el.source {
+            Source::Joint { joint, gain, .. } if joint == j => Some(values[gain]),
+            _ => None,
         })
-    }
-
-    /// Value of element `e` at joints `q`.
-    #[inline]
-    fn value(&self, e: usize, q: &[f64]) -> f64 {
-        match self.robot.elements()[e].source {
-            Source::Param(p) => self.values[p],
-            Source::Joint {
-                joint,
-                offset,
-                gain,
-            } => self.values[gain] * q[joint] + self.values[offset],
-        }
-    }
-
-    /// The forward pass and the mass suffix sums at joints `q`.
-    fn forward(&mut self, q: &[f64]) {
-        let ne = self.rot.len();
-        let mut r: [V3; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-        let mut t: V3 = [0.0; 3];
-        for e in 0..ne {
-            let el = self.robot.elements()[e];
-            let a = el.axis as usize;
-            let (v, sc) = match self.consts[e] {
-                Some(k) => (k.0, k),
-                None => {
-                    let v = self.value(e, q);
-                    (
-                        v,
-                        if el.motion == Motion::Rotation {
-                            v.sin_cos()
-                        } else {
-                            (v, 0.0)
-                        },
-                    )
-                }
-            };
-            match el.motion {
-                Motion::Rotation => {
-                    let (s, c) = sc;
-                    let (b, d) = ((a + 1) % 3, (a + 2) % 3);
-                    let (rb, rd) = (r[b], r[d]);
-                    for k in 0..3 {
-                        r[b][k] = c * rb[k] + s * rd[k];
-                        r[d][k] = c * rd[k] - s * rb[k];
-                    }
-                }
-                Motion::Translation => t = axpy(v, r[a], t),
-            }
-            self.rot[e] = r;
-            self.org[e] = t;
-        }
-        self.m.iter_mut().for_each(|v| *v = 0.0);
-        self.s.iter_mut().for_each(|v| *v = [0.0; 3]);
-        let mut attach = |e: usize, mass: f64, com: V3, rot: &[V3; 3], org: &[V3]| {
-            if mass == 0.0 {
-                return;
-            }
-            let mut c = org[e];
-            for k in 0..3 {
-                c = axpy(com[k], rot[k], c);
-            }
-            self.m[e] += mass;
-            self.s[e] = axpy(mass, c, self.s[e]);
-        };
-        for (l, m) in self.g.links.iter().enumerate() {
-            if let (Some(m), end) = (m, self.g.link_end[l]) {
-                if end > 0 {
-                    attach(end - 1, m.mass, m.com, &self.rot[end - 1], &self.org);
-                }
-            }
-        }
-        if let (Some(p), true) = (self.g.payload, ne > 0) {
-            attach(ne - 1, p.mass, p.com, &self.rot[ne - 1], &self.org);
-        }
-        for e in (0..ne).rev() {
-            self.m[e] += self.m[e + 1];
-            self.s[e] = axpy(1.0, self.s[e + 1], self.s[e]);
-        }
-    }
-
-    /// Axis (world) of element `e`.
-    #[inline]
-    fn axis(&self, e: usize) -> V3 {
-        self.rot[e][self.robot.elements()[e].axis as usize]
-    }
-
-    /// First mass moment about the point `o` of everything after element `e` (inclusive).
-    #[inline]
-    fn moment(&self, e: usize, o: V3) -> V3 {
-        axpy(-self.m[e], o, self.s[e])
-    }
-
-    /// Holding torque of joint j (after [`Pass::forward`]).
-    fn torque(&self, j: usize) -> f64 {
-        let e = self.g.joint_elem[j];
-        let z = self.axis(e);
-        dot(z, cross(self.moment(e, self.org[e]), self.acc))
-    }
-
-    /// Compliance deflection δθⱼ of joint j (0 without a compliance term), after [`Pass::forward`].
-    fn deflection(&self, j: usize) -> f64 {
-        match self.g.compliance[j] {
-            Some(p) => self.values[p] * self.torque(j),
-            None => 0.0,
-        }
-    }
-
-    fn gain(&self, j: usize) -> f64 {
-        match self.robot.elements()[self.g.joint_elem[j]].source {
-            Source::Joint { gain, .. } => self.values[gain],
-            Source::Param(_) => 1.0,
-        }
-    }
+        .unwrap_or(1.0)
 }
 
 /// The effective joint readings of a robot with joint-error terms: `q_eff` such that `gain·q_eff + offset` is
@@ -299,29 +94,34 @@ pub fn effective_joints(
     if !robot.joint_errors_active(values, &[]) {
         return Ok(());
     }
-    let mut pass = if robot.compliance_active(values, &[]) {
-        Some(Pass::new(robot, values, &[])?)
-    } else {
-        None
-    };
-    let mut delta = vec![0.0; nj];
-    for (i, (qi, qo)) in q
-        .chunks_exact(nj)
-        .zip(q_eff.chunks_exact_mut(nj))
-        .enumerate()
-    {
-        if let Some(t) = &terms {
+    if let Some(t) = &terms {
+        let mut delta = vec![0.0; nj];
+        for (i, (qi, qo)) in q
+            .chunks_exact(nj)
+            .zip(q_eff.chunks_exact_mut(nj))
+            .enumerate()
+        {
             t.deflections(i, qi, &mut delta);
             for (j, v) in qo.iter_mut().enumerate() {
                 *v += delta[j] / t.gains[j];
             }
         }
-        if let Some(pass) = &mut pass {
-            pass.forward(qi);
-            for (j, v) in qo.iter_mut().enumerate() {
-                *v += pass.deflection(j) / pass.gain(j);
+    }
+    if robot.compliance_active(values, &[]) {
+        GravityPass::model(robot, values)?;
+        let comp = compliant_joints(robot, values, &[]);
+        let joints: Vec<usize> = comp.iter().map(|c| c.0).collect();
+        let coef: Vec<f64> = comp
+            .iter()
+            .map(|&(j, c)| c / gain_of(robot, values, j))
+            .collect();
+        let pass = GravityPass::new(robot, values, &joints, &[])?;
+        pass.for_each(q, nj, false, |i, tau, _| {
+            let qo = &mut q_eff[i * nj..(i + 1) * nj];
+            for ((&j, c), t) in joints.iter().zip(&coef).zip(tau) {
+                qo[j] += c * t;
             }
-        }
+        });
     }
     Ok(())
 }
@@ -335,17 +135,158 @@ pub fn effective_joints(
 pub fn joint_torques(robot: &Robot, values: &[f64], q: &[f64]) -> Result<Vec<f64>> {
     let nj = robot.n_joints();
     let n = check_joints(q, nj)?;
-    let mut pass = Pass::new(robot, values, &[])?;
+    GravityPass::model(robot, values)?;
+    let joints: Vec<usize> = (0..nj)
+        .filter(|&j| robot.joint_types()[j] == crate::JointType::Revolute)
+        .collect();
+    let pass = GravityPass::new(robot, values, &joints, &[])?;
     let mut out = vec![0.0; n * nj];
-    for (qi, o) in q.chunks_exact(nj).zip(out.chunks_exact_mut(nj)) {
-        pass.forward(qi);
-        for (j, v) in o.iter_mut().enumerate() {
-            if robot.joint_types()[j] == crate::JointType::Revolute {
-                *v = pass.torque(j);
+    pass.for_each(q, nj, false, |i, tau, _| {
+        for (&j, t) in joints.iter().zip(tau) {
+            out[i * nj + j] = *t;
+        }
+    });
+    Ok(out)
+}
+
+/// What the deflection-derivative matrix `D` of one configuration is made of (fixed for a call).
+struct Plan<'a> {
+    m: usize,
+    /// The joints with a row in `D` (an active term), in row order.
+    rows: Vec<usize>,
+    /// Per compliant joint of the pass (its order): its row, compliance value, `c / gain`, the column of its `jN.c`
+    /// and of its gain (or [`NONE`]).
+    comp: Vec<(usize, f64, f64, u32, u32)>,
+    pass: Option<GravityPass>,
+    terms: Option<Terms<'a>>,
+    /// The term columns (backlash, periodic, gains of joints with terms) with the row of their joint.
+    term_cols: Vec<(usize, TermCol, usize)>,
+}
+
+/// Scratch space of one lane type: the pass's, the effective joints, `D` (`rows × m`), the joint columns
+/// (`6 × rows`), the joint-error part of the Jacobian block (`6 × m`) and the term deflections (per joint).
+struct Work<T> {
+    ps: Option<PassScratch<T>>,
+    qe: Vec<T>,
+    d: Vec<T>,
+    col: Vec<T>,
+    corr: Vec<T>,
+    delta: Vec<T>,
+}
+
+impl<'a> Plan<'a> {
+    fn work<T: Lanes>(&self, nj: usize) -> Work<T> {
+        let (nr, z) = (self.rows.len(), T::splat(0.0));
+        Work {
+            ps: self.pass.as_ref().map(|p| p.scratch::<T>()),
+            qe: vec![z; nj],
+            d: vec![z; nr * self.m],
+            col: vec![z; 6 * nr],
+            corr: vec![z; 6 * self.m],
+            delta: vec![z; nj],
+        }
+    }
+
+    /// The effective joints (`w.qe`) and the matrix `D` (`w.d`) of the configurations `i0..i0 + T::N` (readings `q`,
+    /// one value per joint).
+    #[inline(always)]
+    fn deflections<T: Lanes>(&self, i0: usize, q: &[T], w: &mut Work<T>) {
+        let m = self.m;
+        let z = T::splat(0.0);
+        w.d.fill(z);
+        w.qe.copy_from_slice(q);
+        if let Some(t) = &self.terms {
+            t.deflections_lanes(i0, q, &mut w.delta);
+            for (j, v) in w.qe.iter_mut().enumerate() {
+                *v = w.delta[j].fma(T::splat(1.0 / t.gains[j]), *v);
+            }
+            for &(k, c, row) in &self.term_cols {
+                let (_, f) = t.factor_lanes(c, i0, q, &w.delta);
+                w.d[row * m + k] = w.d[row * m + k] + f;
+            }
+        }
+        if let (Some(pass), Some(ps)) = (&self.pass, &mut w.ps) {
+            pass.eval(q, ps, true);
+            let nt = pass.joints.len();
+            for (t, (tj, &(row, c, cg, kc, kg))) in pass.joints.iter().zip(&self.comp).enumerate() {
+                let tau = ps.tau[t];
+                let cg = T::splat(cg);
+                w.qe[tj.joint] = cg.fma(tau, w.qe[tj.joint]);
+                let dr = &mut w.d[row * m..(row + 1) * m];
+                if kc != NONE {
+                    dr[kc as usize] = dr[kc as usize] + tau;
+                }
+                if kg != NONE {
+                    // The kernel's gain column is colⱼ·q_eff; the reading is q.
+                    dr[kg as usize] = dr[kg as usize] - cg * tau;
+                }
+                let c = T::splat(c);
+                for (ci, dc) in pass.cols.iter().enumerate() {
+                    dr[dc.k] = c.fma(ps.dtau[ci * nt + t], dr[dc.k]);
+                }
             }
         }
     }
-    Ok(out)
+
+    /// The joint columns of the rows' joints from a recorded pass (end point `p`) into `w.col`, and the joint-error
+    /// part of the Jacobian block, `corr = col · D` (`rows × m`), into `w.corr`.
+    #[inline(always)]
+    fn correction<T: Lanes>(
+        &self,
+        program: &Program,
+        p: &[T; 3],
+        rec: &[[T; 6]],
+        rows: usize,
+        w: &mut Work<T>,
+    ) {
+        let (m, nr) = (self.m, self.rows.len());
+        if m == 0 {
+            return;
+        }
+        for (t, &j) in self.rows.iter().enumerate() {
+            let c = Program::column::<T, 6>(program.joint_plan[j], p, rec, |_| T::splat(1.0));
+            for r in 0..rows {
+                w.col[r * nr + t] = c[r];
+            }
+        }
+        for r in 0..rows {
+            let o = &mut w.corr[r * m..(r + 1) * m];
+            o.fill(T::splat(0.0));
+            for (&c, dr) in w.col[r * nr..(r + 1) * nr].iter().zip(w.d.chunks_exact(m)) {
+                for (ov, dv) in o.iter_mut().zip(dr) {
+                    *ov = c.fma(*dv, *ov);
+                }
+            }
+        }
+    }
+}
+
+/// Add the group's joint-error part `corr` (`rows × m`, one value per configuration) into its [`JAC_LANES`] blocks
+/// of `out` (`rows × m` each, row-major): four columns at a time, transposed in registers.
+#[inline(always)]
+fn add_group(out: &mut [f64], corr: &[V4], rows: usize, m: usize) {
+    let block = rows * m;
+    for r in 0..rows {
+        let cr = &corr[r * m..(r + 1) * m];
+        let quads = cr.chunks_exact(4);
+        let tail = quads.remainder();
+        for (q, c) in quads.enumerate() {
+            let t = V4::transpose([c[0], c[1], c[2], c[3]]);
+            for (l, tl) in t.iter().enumerate() {
+                let o = l * block + r * m + 4 * q;
+                let a = tl.to_array();
+                for (ov, av) in out[o..o + 4].iter_mut().zip(a) {
+                    *ov += av;
+                }
+            }
+        }
+        let k0 = m - tail.len();
+        for (u, c) in tail.iter().enumerate() {
+            for (l, v) in c.to_array().into_iter().enumerate() {
+                out[l * block + r * m + k0 + u] += v;
+            }
+        }
+    }
 }
 
 /// The batch identification Jacobian of a robot with joint-error terms, in the layout of
@@ -370,7 +311,7 @@ pub fn joint_error_jacobian_batch(
     directions: Option<&[f64]>,
     kind: JacobianKind,
     jac: &mut [f64],
-    poses: Option<&mut [f64]>,
+    mut poses: Option<&mut [f64]>,
 ) -> Result<()> {
     let nj = robot.n_joints();
     let n = check_joints(q, nj)?;
@@ -385,131 +326,144 @@ pub fn joint_error_jacobian_batch(
     }
     let m = columns.len();
     let rows = kind.rows();
-    // Backlash and periodic terms: their deflections per configuration (`n × J`), added to the effective joints.
-    let mut q_eff = q.to_vec();
-    let mut delta = Vec::new();
-    if let Some(t) = &terms {
-        delta = vec![0.0; n * nj];
-        for i in 0..n {
-            let d = &mut delta[i * nj..(i + 1) * nj];
-            t.deflections(i, &q[i * nj..(i + 1) * nj], d);
-            for j in 0..nj {
-                q_eff[i * nj + j] += d[j] / t.gains[j];
+    check_len("jac", jac.len(), rows * m * n, || {
+        format!("length {rows}·{n} × {m}")
+    })?;
+    if let Some(p) = poses.as_deref() {
+        check_len("poses", p.len(), 16 * n, || format!("length 16 × {n}"))?;
+    }
+    if nj == 0 {
+        return identification_jacobian_batch(program, q, kind, jac, poses);
+    }
+    let plan = plan(robot, values, columns, terms)?;
+    let block = rows * m;
+    let mut ws = Workspace::new(program);
+    program.prime(&mut ws.rec4);
+    program.prime(&mut ws.rec);
+    let mut w4 = plan.work::<V4>(nj);
+    let mut w1 = plan.work::<f64>(nj);
+    let groups = q.chunks_exact(JAC_LANES * nj);
+    let rest = groups.remainder();
+    let mut i = 0;
+    for g in groups {
+        for j in 0..nj {
+            ws.q4j[j] = V4::gather(|l| g[l * nj + j]);
+        }
+        plan.deflections(i, &ws.q4j[..nj], &mut w4);
+        let f = program.record_group(&w4.qe, &mut ws.jv4, &mut ws.rec4);
+        let out = &mut jac[i * block..(i + JAC_LANES) * block];
+        match kind {
+            JacobianKind::Position => group_rows::<3>(program, &f, &ws.rec4, &w4.qe, out),
+            JacobianKind::Pose => group_rows::<6>(program, &f, &ws.rec4, &w4.qe, out),
+        }
+        plan.correction(program, &f.t, &ws.rec4, rows, &mut w4);
+        add_group(out, &w4.corr, rows, m);
+        if let Some(p) = poses.as_deref_mut() {
+            for (l, fl) in f.lanes().iter().enumerate() {
+                p[16 * (i + l)..16 * (i + l) + 16].copy_from_slice(&fl.to_matrix_row_major());
             }
         }
+        i += JAC_LANES;
     }
-    if !robot.compliance_active(values, columns) {
-        identification_jacobian_batch(program, &q_eff, kind, jac, poses)?;
-        if let Some(t) = &terms {
-            let cols = t.columns(robot, columns);
-            if !cols.is_empty() {
-                // the joints' columns, only when a term column or a gain column of a joint with terms is asked for
-                let mut jq = vec![0.0; 6 * nj * n];
-                joint_jacobian_batch(program, &q_eff, &mut jq)?;
-                term_columns(t, &cols, m, q, &delta, &jq, rows, jac);
-            }
+    for qi in rest.chunks_exact(nj) {
+        plan.deflections(i, qi, &mut w1);
+        let f = program.run::<f64, true>(&w1.qe, &mut ws.rec);
+        let out = &mut jac[i * block..(i + 1) * block];
+        let qe = &w1.qe;
+        program.columns(&f, &ws.rec, |j| qe[j], kind, |r, c, v| out[r * m + c] = v);
+        plan.correction(program, &f.t, &ws.rec, rows, &mut w1);
+        for (o, c) in out.iter_mut().zip(&w1.corr) {
+            *o += c;
         }
-        return Ok(());
-    }
-    let mut pass = Pass::new(robot, values, columns)?;
-    // The compliant joints, by their index t among them.
-    let comp: Vec<usize> = (0..nj)
-        .filter(|&j| pass.g.compliance[j].is_some())
-        .collect();
-    let nc = comp.len();
-    let mut tix = vec![usize::MAX; nj];
-    for (t, &j) in comp.iter().enumerate() {
-        tix[j] = t;
-    }
-    let gains: Vec<f64> = comp.iter().map(|&j| pass.gain(j)).collect();
-    let cvals: Vec<f64> = comp
-        .iter()
-        .map(|&j| pass.g.compliance[j].map_or(0.0, |p| values[p]))
-        .collect();
-    let ejs: Vec<usize> = comp.iter().map(|&j| pass.g.joint_elem[j]).collect();
-    // Pass 1: torques and effective joints.
-    let mut tau = vec![0.0; n * nc];
-    for i in 0..n {
-        pass.forward(&q[i * nj..(i + 1) * nj]);
-        for (t, &j) in comp.iter().enumerate() {
-            let tj = pass.torque(j);
-            tau[i * nc + t] = tj;
-            q_eff[i * nj + j] += cvals[t] * tj / gains[t];
+        if let Some(p) = poses.as_deref_mut() {
+            p[16 * i..16 * i + 16].copy_from_slice(&f.to_matrix_row_major());
         }
-    }
-    identification_jacobian_batch(program, &q_eff, kind, jac, poses)?;
-    let mut jq = vec![0.0; 6 * nj * n];
-    joint_jacobian_batch(program, &q_eff, &mut jq)?;
-    // Pass 2, per configuration: the torque derivatives and the chain rule. colₜ is the motion per unit value of the
-    // compliant joint's element (the joint Jacobian divided by the gain); bₜ = cₜ colₜ.
-    let mut colv = vec![0.0; rows * nc];
-    let mut bv = vec![0.0; rows * nc];
-    let mut z = vec![[0.0; 3]; nc];
-    let mut u = vec![[0.0; 3]; nc];
-    let mut dt = vec![0.0; nc];
-    for i in 0..n {
-        let qi = &q[i * nj..(i + 1) * nj];
-        pass.forward(qi);
-        for (t, &j) in comp.iter().enumerate() {
-            let e = ejs[t];
-            z[t] = pass.axis(e);
-            u[t] = cross(z[t], pass.moment(e, pass.org[e]));
-            for r in 0..rows {
-                let c = jq[6 * nj * i + r * nj + j] / gains[t];
-                colv[r * nc + t] = c;
-                bv[r * nc + t] = cvals[t] * c;
-            }
-        }
-        let out = &mut jac[rows * i * m..rows * (i + 1) * m];
-        for (k, c) in pass.cols.iter().enumerate() {
-            match *c {
-                Col::Compliance(j) => {
-                    let t = tix[j];
-                    for r in 0..rows {
-                        out[r * m + k] = colv[r * nc + t] * tau[i * nc + t];
-                    }
-                }
-                Col::Elem { elem, gain_of } => {
-                    let f = gain_of.map_or(1.0, |jg| qi[jg]);
-                    let w = pass.axis(elem);
-                    // Upstream of a joint: turning gravity the other way; downstream: moving the masses after it.
-                    let (up, down) = if robot.elements()[elem].motion == Motion::Rotation {
-                        let c = pass.moment(elem, pass.org[elem]);
-                        (cross(w, pass.acc), cross(cross(w, c), pass.acc))
-                    } else {
-                        let mw = [
-                            pass.m[elem] * w[0],
-                            pass.m[elem] * w[1],
-                            pass.m[elem] * w[2],
-                        ];
-                        ([0.0; 3], cross(mw, pass.acc))
-                    };
-                    for t in 0..nc {
-                        dt[t] = f * if elem < ejs[t] {
-                            -dot(up, u[t])
-                        } else {
-                            dot(down, z[t])
-                        };
-                    }
-                    let tg = gain_of.map_or(usize::MAX, |jg| tix[jg]);
-                    for r in 0..rows {
-                        let mut v = 0.0;
-                        for t in 0..nc {
-                            v += bv[r * nc + t] * dt[t];
-                        }
-                        if tg != usize::MAX {
-                            // The kernel's gain column is colₜ·q_eff; the reading is q.
-                            v -= bv[r * nc + tg] * tau[i * nc + tg] / gains[tg];
-                        }
-                        out[r * m + k] += v;
-                    }
-                }
-                Col::Other => {}
-            }
-        }
-    }
-    if let Some(t) = &terms {
-        term_columns(t, &t.columns(robot, columns), m, q, &delta, &jq, rows, jac);
+        i += 1;
     }
     Ok(())
+}
+
+/// The plan of one [`joint_error_jacobian_batch`] call: which joints have a row in `D`, and what fills it.
+fn plan<'a>(
+    robot: &Robot,
+    values: &[f64],
+    columns: &[usize],
+    terms: Option<Terms<'a>>,
+) -> Result<Plan<'a>> {
+    let nj = robot.n_joints();
+    let col_of = |p: usize| {
+        columns
+            .iter()
+            .position(|&c| c == p)
+            .map_or(NONE, |k| k as u32)
+    };
+    let gain_col = |j: usize| {
+        robot
+            .elements()
+            .iter()
+            .find_map(|el| match el.source {
+                Source::Joint { joint, gain, .. } if joint == j => Some(col_of(gain)),
+                _ => None,
+            })
+            .unwrap_or(NONE)
+    };
+    let mut row_of = vec![usize::MAX; nj];
+    let mut rows = Vec::new();
+    let mut add = |j: usize, rows: &mut Vec<usize>| {
+        if row_of[j] == usize::MAX {
+            row_of[j] = rows.len();
+            rows.push(j);
+        }
+        row_of[j]
+    };
+    let mut comp = Vec::new();
+    let pass = if robot.compliance_active(values, columns) {
+        GravityPass::model(robot, values)?;
+        let cj = compliant_joints(robot, values, columns);
+        let joints: Vec<usize> = cj.iter().map(|c| c.0).collect();
+        let g = robot.gravity().map(|g| &g.compliance);
+        for &(j, c) in &cj {
+            let kc = g.and_then(|g| g[j]).map_or(NONE, col_of);
+            comp.push((
+                add(j, &mut rows),
+                c,
+                c / gain_of(robot, values, j),
+                kc,
+                gain_col(j),
+            ));
+        }
+        Some(GravityPass::new(robot, values, &joints, columns)?)
+    } else {
+        None
+    };
+    let mut term_cols = Vec::new();
+    if let Some(t) = &terms {
+        let active = |p: usize| values[p] != 0.0 || columns.contains(&p);
+        for j in 0..nj {
+            let on = t.t.backlash[j].is_some_and(active)
+                || t.t.harmonics[j]
+                    .iter()
+                    .any(|&(_, s, c)| active(s) || active(c));
+            if on {
+                add(j, &mut rows);
+            }
+        }
+        for (k, c) in t.columns(robot, columns) {
+            let j = match c {
+                TermCol::Backlash(j)
+                | TermCol::Sin(j, _)
+                | TermCol::Cos(j, _)
+                | TermCol::Gain(j) => j,
+            };
+            term_cols.push((k, c, add(j, &mut rows)));
+        }
+    }
+    Ok(Plan {
+        m: columns.len(),
+        rows,
+        comp,
+        pass,
+        terms,
+        term_cols,
+    })
 }

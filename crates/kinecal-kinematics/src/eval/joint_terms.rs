@@ -3,9 +3,11 @@
 //! their columns are the motion per unit value of the joint's element times the term's factor:
 //! `∂P/∂bⱼ = colⱼ·dⱼ`, `∂P/∂sⱼₕ = colⱼ·sin(h·qⱼ)`, `∂P/∂cⱼₕ = colⱼ·cos(h·qⱼ)`, `colⱼ` the joint Jacobian column at
 //! the effective joints divided by the joint's gain; and the gain column of a joint with terms loses `colⱼ·δθⱼ/gainⱼ`
-//! (the kernel differentiates `gain·q_eff`, the model `gain·q`).
+//! (the kernel differentiates `gain·q_eff`, the model `gain·q`). `joint_errors.rs` puts these factors in the matrix of
+//! joint-error derivatives it multiplies the joint columns by.
 
 use super::directions::check_directions;
+use super::gravity_pass::Lanes;
 use crate::error::{invalid_field, Result};
 use crate::robot::{JointTerms, Source};
 use crate::Robot;
@@ -110,6 +112,47 @@ impl<'a> Terms<'a> {
         }
     }
 
+    /// [`Terms::deflections`] of the configurations `i0..i0 + T::N` at once (`q` their readings, one value per joint;
+    /// `T::N` is 1 for `f64`, [`JAC_LANES`](super::JAC_LANES) for a SIMD group).
+    #[inline(always)]
+    pub fn deflections_lanes<T: Lanes>(&self, i0: usize, q: &[T], out: &mut [T]) {
+        let nj = q.len();
+        for (j, o) in out.iter_mut().enumerate() {
+            let mut v = T::splat(0.0);
+            if let (Some(p), Some(d)) = (self.t.backlash[j], self.directions) {
+                v = T::splat(self.values[p]) * T::gather(|l| d[(i0 + l) * nj + j]);
+            }
+            for &(h, s, c) in &self.t.harmonics[j] {
+                let (sn, cs) = (T::splat(h as f64) * q[j]).sin_cos();
+                v = T::splat(self.values[s]).fma(sn, T::splat(self.values[c]).fma(cs, v));
+            }
+            *o = v;
+        }
+    }
+
+    /// The factor of a term column at the configurations `i0..i0 + T::N` (`q` their readings, one value per joint,
+    /// `delta` their term deflections): `(joint, factor)`.
+    #[inline(always)]
+    pub fn factor_lanes<T: Lanes>(
+        &self,
+        c: TermCol,
+        i0: usize,
+        q: &[T],
+        delta: &[T],
+    ) -> (usize, T) {
+        let nj = q.len();
+        match c {
+            TermCol::Backlash(j) => (
+                j,
+                self.directions
+                    .map_or(T::splat(0.0), |d| T::gather(|l| d[(i0 + l) * nj + j])),
+            ),
+            TermCol::Sin(j, h) => (j, (T::splat(h) * q[j]).sin_cos().0),
+            TermCol::Cos(j, h) => (j, (T::splat(h) * q[j]).sin_cos().1),
+            TermCol::Gain(j) => (j, T::splat(0.0) - delta[j] * T::splat(1.0 / self.gains[j])),
+        }
+    }
+
     /// The term columns among `columns` (Jacobian column index, what it multiplies `colⱼ` by); gain columns of
     /// joints with terms included.
     pub fn columns(&self, robot: &Robot, columns: &[usize]) -> Vec<(usize, TermCol)> {
@@ -138,48 +181,5 @@ impl<'a> Terms<'a> {
             }
         }
         out
-    }
-
-    /// The factor of a term column at configuration `i` (`qi` readings, `delta` the term deflections of the row).
-    #[inline]
-    pub fn factor(&self, c: TermCol, i: usize, qi: &[f64], delta: &[f64]) -> (usize, f64) {
-        let nj = qi.len();
-        match c {
-            TermCol::Backlash(j) => (j, self.directions.map_or(0.0, |d| d[i * nj + j])),
-            TermCol::Sin(j, h) => (j, (h * qi[j]).sin()),
-            TermCol::Cos(j, h) => (j, (h * qi[j]).cos()),
-            TermCol::Gain(j) => (j, -delta[j] / self.gains[j]),
-        }
-    }
-}
-
-/// The backlash and periodic columns and the gain corrections of joints with such terms (`joint_terms.rs`), added
-/// into `jac` (`(rows·n) × m`), from the joint Jacobians `jq` (`n × 6 × J`) at the effective joints; `cols` from
-/// [`Terms::columns`], `delta` the term deflections (`n × J`).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn term_columns(
-    t: &Terms<'_>,
-    cols: &[(usize, TermCol)],
-    m: usize,
-    q: &[f64],
-    delta: &[f64],
-    jq: &[f64],
-    rows: usize,
-    jac: &mut [f64],
-) {
-    let nj = t.gains.len();
-    if cols.is_empty() || nj == 0 {
-        return;
-    }
-    for (i, (qi, di)) in q.chunks_exact(nj).zip(delta.chunks_exact(nj)).enumerate() {
-        let out = &mut jac[rows * i * m..rows * (i + 1) * m];
-        let jqi = &jq[6 * nj * i..6 * nj * (i + 1)];
-        for &(k, c) in cols {
-            let (j, f) = t.factor(c, i, qi, di);
-            let f = f / t.gains[j];
-            for r in 0..rows {
-                out[r * m + k] += jqi[r * nj + j] * f;
-            }
-        }
     }
 }

@@ -20,6 +20,7 @@ mod batch;
 mod compile;
 mod directions;
 mod frame;
+mod gravity_pass;
 mod joint_errors;
 mod joint_terms;
 mod joints;
