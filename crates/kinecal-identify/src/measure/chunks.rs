@@ -25,9 +25,9 @@ const CHUNK: usize = 128;
 /// Chunks per parallel task of the residuals.
 const TASK_CHUNKS: usize = 8;
 /// Configurations per chunk of the normal equations of small problems (up to [`SMALL`] measurements, one chunk per
-/// task; times the measurements per configuration). The joint-error kernel costs 4–5 µs per configuration (20 times the geometric one, `cargo bench -p
-/// kinecal-identify --bench identify -- kernel`), so small chunks keep its per-call cost below 2 % while a problem of
-/// 80 poses still splits into tasks for both cores.
+/// task; times the measurements per configuration). The joint-error kernel costs 0.4–0.6 µs per configuration with the
+/// 31 TriCal columns (3–5 times the geometric one, `cargo bench -p kinecal-identify --bench identify -- kernel`), and
+/// a problem of 80 poses still splits into tasks for both cores.
 const GRAM_CHUNK_SMALL: usize = 32;
 /// Measurements per chunk, and chunks per task, of larger problems (fewer kernel calls and Gram products).
 const GRAM_CHUNK: usize = 128;
