@@ -188,21 +188,28 @@ impl GravityPass {
         let g = Self::model(robot, values)?;
         let elems = robot.elements();
         let ne = robot.tool_start().min(elems.len());
-        // The column of each element's value and of its gain (the last one listed, as columns are unique).
-        let mut cols = Vec::new();
-        let mut elem_of_col = vec![None; columns.len()];
-        for (k, &p) in columns.iter().enumerate() {
-            for (e, el) in elems[..ne].iter().enumerate() {
-                match el.source {
-                    Source::Param(q) if q == p => elem_of_col[k] = Some((e, None)),
-                    Source::Joint { offset, .. } if offset == p => elem_of_col[k] = Some((e, None)),
-                    Source::Joint { joint, gain, .. } if gain == p => {
-                        elem_of_col[k] = Some((e, Some(joint)))
-                    }
-                    _ => {}
+        // The element (and, for a gain, the joint) of each parameter before the tool; the last one, as in the
+        // element order (a parameter drives one element).
+        let np = robot.parameters().len();
+        let mut elem_of_param: Vec<Option<(usize, Option<usize>)>> = vec![None; np];
+        for (e, el) in elems[..ne].iter().enumerate() {
+            match el.source {
+                Source::Param(p) => elem_of_param[p] = Some((e, None)),
+                Source::Joint {
+                    joint,
+                    offset,
+                    gain,
+                } => {
+                    elem_of_param[offset] = Some((e, None));
+                    elem_of_param[gain] = Some((e, Some(joint)));
                 }
             }
         }
+        let mut cols = Vec::new();
+        let elem_of_col: Vec<Option<(usize, Option<usize>)>> = columns
+            .iter()
+            .map(|&p| elem_of_param.get(p).copied().flatten())
+            .collect();
         let mut rec_of = vec![NO; ne];
         let mut recs = Vec::new();
         let mut slot = |e: usize, recs: &mut Vec<Rec>| -> u32 {
