@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -184,6 +184,7 @@ SIM_CALLS: dict[str, Callable[[Any, Any], object]] = {
 
 @settings(max_examples=EXAMPLES * 2, suppress_health_check=[HealthCheck.too_slow], deadline=None)
 @given(which=st.sampled_from(sorted(SIM_CALLS)), a=scalars, b=scalars)
+@example(which="random_joints", a=1, b=1e-320)  # a denormal resolution overflowed the rounding (found by the fuzzer)
 def test_simulation_api(which: str, a: object, b: object) -> None:
     out = _call(lambda: SIM_CALLS[which](a, b))
     if isinstance(out, kinecal.Measurements):

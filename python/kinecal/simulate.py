@@ -39,10 +39,11 @@ def random_joints(
     f = to_float(fraction, "fraction")
     h = to_float(min_height, "min_height")
     res = to_float(resolution_deg, "resolution_deg")
-    if not (0 < f <= 1) or not (0 < res < 360) or not np.isfinite(h):
+    # a resolution below 1e-12° is no controller's (and angle / 1e-320 overflows)
+    if not (0 < f <= 1) or not (1e-12 <= res < 360) or not np.isfinite(h):
         raise DataError(
-            f"`fraction` must be in (0, 1], `resolution_deg` in (0, 360) and `min_height` finite; got {fraction!r}, "
-            f"{resolution_deg!r}, {min_height!r}"
+            f"`fraction` must be in (0, 1], `resolution_deg` in [1e-12, 360) and `min_height` finite; got "
+            f"{fraction!r}, {resolution_deg!r}, {min_height!r}"
         )
     lim = np.where(np.isnan(robot.joint_limits), [[-np.pi, np.pi]], robot.joint_limits) * f
     budget = max(10_000, MAX_DRAWS_PER_CONFIGURATION * n)
