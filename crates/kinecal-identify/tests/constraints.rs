@@ -50,6 +50,13 @@ proptest! {
         let sockets: Vec<usize> = (0..n).map(|i| i % 2).collect();
         let d = [SocketDistance { a: 0, b: 1, distance: 0.05 }];
         let m = FixedPointModel::new(&robot, &q, &sockets, &["a", "b"], &d).unwrap();
+        // The distance row D − |c_a − c_b| has a kink where the two socket centres meet (they start at the centroids
+        // of their rows' predictions: e.g. a tool point on the only joint's axis predicts one point for every row);
+        // no derivative exists there to compare.
+        let x: Vec<f64> = m.parameters().iter().map(|p| p.value).collect();
+        let k = x.len() - 6;
+        let gap = ((x[k] - x[k + 3]).powi(2) + (x[k + 1] - x[k + 4]).powi(2) + (x[k + 2] - x[k + 5]).powi(2)).sqrt();
+        prop_assume!(gap > 1e-6, "socket centres meet");
         let e = compare(&m);
         prop_assert!(e < 1e-7, "relative error {e}");
     }
