@@ -465,16 +465,38 @@ impl GravityPass {
         if nj == 0 {
             return;
         }
+        let groups = q.chunks_exact(JAC_LANES * nj);
+        let rest = groups.remainder();
+        let mut i = 0;
+        if q.len() >= JAC_LANES * nj {
+            self.for_each_group(groups, nj, derivatives, &mut i, &mut sink);
+        }
+        if !rest.is_empty() {
+            // one configuration at a time (a solver's single pose: no group scratch allocated)
+            let mut s1 = self.scratch::<f64>();
+            for qi in rest.chunks_exact(nj) {
+                self.eval(qi, &mut s1, derivatives);
+                sink(i, &s1.tau, &s1.dtau);
+                i += 1;
+            }
+        }
+    }
+
+    /// The SIMD groups of [`GravityPass::for_each`].
+    fn for_each_group<'q>(
+        &self,
+        groups: std::slice::ChunksExact<'q, f64>,
+        nj: usize,
+        derivatives: bool,
+        i: &mut usize,
+        sink: &mut impl FnMut(usize, &[f64], &[f64]),
+    ) {
         let mut s4 = self.scratch::<V4>();
-        let mut s1 = self.scratch::<f64>();
-        let (nt, nd) = (s1.tau.len(), s1.dtau.len());
+        let (nt, nd) = (s4.tau.len(), s4.dtau.len());
         // The group's values by configuration: `tl[l · nt + t]`, `dl[l · nd + c]`.
         let mut tl = vec![0.0; JAC_LANES * nt];
         let mut dl = vec![0.0; JAC_LANES * nd];
         let mut q4 = vec![V4::ZERO; nj];
-        let groups = q.chunks_exact(JAC_LANES * nj);
-        let rest = groups.remainder();
-        let mut i = 0;
         for g in groups {
             for (j, v) in q4.iter_mut().enumerate() {
                 *v = V4::gather(|l| g[l * nj + j]);
@@ -493,14 +515,9 @@ impl GravityPass {
                 }
             }
             for l in 0..JAC_LANES {
-                sink(i, &tl[l * nt..(l + 1) * nt], &dl[l * nd..(l + 1) * nd]);
-                i += 1;
+                sink(*i, &tl[l * nt..(l + 1) * nt], &dl[l * nd..(l + 1) * nd]);
+                *i += 1;
             }
-        }
-        for qi in rest.chunks_exact(nj) {
-            self.eval(qi, &mut s1, derivatives);
-            sink(i, &s1.tau, &s1.dtau);
-            i += 1;
         }
     }
 }

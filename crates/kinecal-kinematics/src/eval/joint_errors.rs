@@ -71,7 +71,8 @@ fn gain_of(robot: &Robot, values: &[f64], j: usize) -> f64 {
 /// `gain·q + offset + δθ(q, d)` for every joint, so that the geometric kernels evaluate the model with its joint
 /// errors (compliance, backlash, periodic terms). `q`, `directions` (the approach directions d, −1/0/+1, see
 /// [`approach_directions`](super::approach_directions)) and `q_eff` are row-major `n × J`; a robot whose terms are
-/// all zero copies `q`. `directions` may be `None` unless some backlash `jN.b` is non-zero.
+/// all zero copies `q`. `directions` may be `None` unless some backlash `jN.b` is non-zero. To evaluate the same
+/// robot again and again (an iteration), build an [`EffectiveJoints`] once.
 ///
 /// # Errors
 /// Shape and finiteness errors naming `joints`, `directions` or `q_eff`;
@@ -84,46 +85,114 @@ pub fn effective_joints(
     directions: Option<&[f64]>,
     q_eff: &mut [f64],
 ) -> Result<()> {
-    let nj = robot.n_joints();
-    let n = check_joints(q, nj)?;
-    check_len("q_eff", q_eff.len(), q.len(), || {
-        format!("length {n} × {nj}")
-    })?;
-    let terms = Terms::new(robot, values, &[], n, directions)?;
-    q_eff.copy_from_slice(q);
-    if !robot.joint_errors_active(values, &[]) {
-        return Ok(());
+    let n = check_joints(q, robot.n_joints())?;
+    EffectiveJoints::new(robot, values, n, directions)?.eval(q, q_eff)
+}
+
+/// The joint-error layer of one robot at fixed parameter values, for `n` configurations with fixed approach
+/// directions, set up once (the terms, the gravity pass and its per-element constants) and evaluated as often as
+/// needed: [`effective_joints`] for a solver that iterates on the joints (the inverse kinematics through the layer).
+pub struct EffectiveJoints<'a> {
+    nj: usize,
+    n: usize,
+    active: bool,
+    terms: Option<Terms<'a>>,
+    /// The compliant joints, their cⱼ / gainⱼ, and the pass that gives their torques.
+    compliance: Option<(Vec<usize>, Vec<f64>, GravityPass)>,
+}
+
+impl<'a> EffectiveJoints<'a> {
+    /// The layer of `robot` at `values` for `n` configurations with `directions` (`n × J`, −1/0/+1; needed when a
+    /// backlash is non-zero).
+    ///
+    /// # Errors
+    /// As [`effective_joints`] (except the joint checks, done by [`EffectiveJoints::eval`]).
+    pub fn new(
+        robot: &'a Robot,
+        values: &'a [f64],
+        n: usize,
+        directions: Option<&'a [f64]>,
+    ) -> Result<EffectiveJoints<'a>> {
+        let terms = Terms::new(robot, values, &[], n, directions)?;
+        let active = robot.joint_errors_active(values, &[]);
+        let compliance = if active && robot.compliance_active(values, &[]) {
+            GravityPass::model(robot, values)?;
+            let comp = compliant_joints(robot, values, &[]);
+            let joints: Vec<usize> = comp.iter().map(|c| c.0).collect();
+            let coef: Vec<f64> = comp
+                .iter()
+                .map(|&(j, c)| c / gain_of(robot, values, j))
+                .collect();
+            let pass = GravityPass::new(robot, values, &joints, &[])?;
+            Some((joints, coef, pass))
+        } else {
+            None
+        };
+        Ok(EffectiveJoints {
+            nj: robot.n_joints(),
+            n,
+            active,
+            terms,
+            compliance,
+        })
     }
-    if let Some(t) = &terms {
-        let mut delta = vec![0.0; nj];
-        for (i, (qi, qo)) in q
-            .chunks_exact(nj)
-            .zip(q_eff.chunks_exact_mut(nj))
-            .enumerate()
-        {
-            t.deflections(i, qi, &mut delta);
-            for (j, v) in qo.iter_mut().enumerate() {
-                *v += delta[j] / t.gains[j];
+
+    /// Whether the layer changes any joint (otherwise [`EffectiveJoints::eval`] copies).
+    pub fn active(&self) -> bool {
+        self.active
+    }
+
+    /// The effective joints of `q` (`n × J`, the `n` of [`EffectiveJoints::new`]) into `q_eff`.
+    ///
+    /// # Errors
+    /// Shape and finiteness errors naming `joints` or `q_eff`.
+    pub fn eval(&self, q: &[f64], q_eff: &mut [f64]) -> Result<()> {
+        let nj = self.nj;
+        let n = check_joints(q, nj)?;
+        if n != self.n {
+            return Err(crate::error::shape(
+                "joints",
+                format!("{} configurations (as the layer was set up for)", self.n),
+                n.to_string(),
+            ));
+        }
+        check_len("q_eff", q_eff.len(), q.len(), || {
+            format!("length {n} × {nj}")
+        })?;
+        q_eff.copy_from_slice(q);
+        if !self.active {
+            return Ok(());
+        }
+        if let Some(t) = &self.terms {
+            let mut delta = [0.0; 16];
+            let mut heap = Vec::new();
+            let delta: &mut [f64] = if nj <= delta.len() {
+                &mut delta[..nj]
+            } else {
+                heap.resize(nj, 0.0);
+                &mut heap
+            };
+            for (i, (qi, qo)) in q
+                .chunks_exact(nj)
+                .zip(q_eff.chunks_exact_mut(nj))
+                .enumerate()
+            {
+                t.deflections(i, qi, delta);
+                for (j, v) in qo.iter_mut().enumerate() {
+                    *v += delta[j] / t.gains[j];
+                }
             }
         }
+        if let Some((joints, coef, pass)) = &self.compliance {
+            pass.for_each(q, nj, false, |i, tau, _| {
+                let qo = &mut q_eff[i * nj..(i + 1) * nj];
+                for ((&j, c), t) in joints.iter().zip(coef).zip(tau) {
+                    qo[j] += c * t;
+                }
+            });
+        }
+        Ok(())
     }
-    if robot.compliance_active(values, &[]) {
-        GravityPass::model(robot, values)?;
-        let comp = compliant_joints(robot, values, &[]);
-        let joints: Vec<usize> = comp.iter().map(|c| c.0).collect();
-        let coef: Vec<f64> = comp
-            .iter()
-            .map(|&(j, c)| c / gain_of(robot, values, j))
-            .collect();
-        let pass = GravityPass::new(robot, values, &joints, &[])?;
-        pass.for_each(q, nj, false, |i, tau, _| {
-            let qo = &mut q_eff[i * nj..(i + 1) * nj];
-            for ((&j, c), t) in joints.iter().zip(&coef).zip(tau) {
-                qo[j] += c * t;
-            }
-        });
-    }
-    Ok(())
 }
 
 /// Static gravity torques (N·m): for `n` configurations (`q`, row-major `n × J`), the torque each revolute joint

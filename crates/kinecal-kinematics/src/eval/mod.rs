@@ -39,7 +39,9 @@ pub use directions::{
     DIRECTION_THRESHOLD_RAD,
 };
 pub use frame::{rotation_error, Frame, FrameT};
-pub use joint_errors::{effective_joints, joint_error_jacobian_batch, joint_torques};
+pub use joint_errors::{
+    effective_joints, joint_error_jacobian_batch, joint_torques, EffectiveJoints,
+};
 pub use joints::{check_joint_values, check_joints, MAX_JOINT_VALUE};
 pub use lane::{Lane, JAC_LANES, LANES};
 pub use program::{fk, Program};

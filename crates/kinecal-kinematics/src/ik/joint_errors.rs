@@ -19,7 +19,7 @@
 
 use super::error::{invalid_option, IkError, IkResult};
 use crate::error::shape;
-use crate::eval::effective_joints;
+use crate::eval::{effective_joints, EffectiveJoints};
 use crate::robot::Robot;
 
 /// Converged when `max_j |effective(q)ⱼ − q_eff*ⱼ|` is below this (rad, or m for a prismatic joint), or 8 ulps of
@@ -163,8 +163,10 @@ pub(crate) fn invert_into(
     // iterations, keeping its last iterate (at which `eff` is evaluated).
     let mut closed = vec![false; n];
     let mut open = n;
+    // set up once (terms, gravity pass), evaluated every iteration
+    let layer = EffectiveJoints::new(robot, values, n, directions)?;
     for it in 1..=MAX_INVERSION_ITERATIONS {
-        effective(robot, values, q, directions, eff)?;
+        layer.eval(q, eff)?;
         for i in 0..n {
             if closed[i] {
                 continue;
