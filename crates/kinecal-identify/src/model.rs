@@ -348,8 +348,25 @@ fn unknown_parameter(params: &[Parameter], name: &str) -> IdentifyError {
 /// [`IdentifyError::UnknownParameter`] for a pattern that matches nothing.
 pub fn select(params: &[Parameter], patterns: &[impl AsRef<str>]) -> Result<Vec<usize>> {
     let mut hit = vec![false; params.len()];
+    // Plain names (the usual case: a free list) by one lookup each instead of a pattern match against every name.
+    let by_name: std::collections::HashMap<&str, usize> = if patterns.len() > 4 {
+        params
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (p.name.as_str(), i))
+            .collect()
+    } else {
+        Default::default()
+    };
     for pat in patterns {
         let pat = pat.as_ref();
+        if !by_name.is_empty() && !pat.contains('*') {
+            match by_name.get(pat) {
+                Some(&i) => hit[i] = true,
+                None => return Err(unknown_parameter(params, pat)),
+            }
+            continue;
+        }
         let mut any = false;
         for (i, p) in params.iter().enumerate() {
             if kinecal_kinematics::robot::glob_match(pat, &p.name) {
