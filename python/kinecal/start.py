@@ -76,10 +76,13 @@ SCREEN_ROWS = 64
 
 def predicted(robot: Robot, joints: F, point_of_row: npt.NDArray[np.intp] | None, offsets: F | None) -> F:
     """The nominal positions of the measured points (the TCP, or each row's point offset on the end frame)."""
-    d = robot.unknown_directions(joints)  # a start: geometric
+    # a start: geometric (directions unknown); the joints are the engine's float64 arrays: the native call directly
+    q = np.ascontiguousarray(joints, dtype=np.float64)
+    d = robot.unknown_directions(q)
     if point_of_row is None or offsets is None:
-        return robot.positions(joints, directions=d)
-    t = robot.fk(joints, directions=d)
+        pos: F = robot._r.positions(q, True, True, d)
+        return pos
+    t = robot._r.fk(q, True, True, d)
     o = offsets[point_of_row]
     out: F = np.einsum("nij,nj->ni", t[:, :3, :3], o) + t[:, :3, 3]
     return out
@@ -103,22 +106,21 @@ def plan(
     shapes_ok = joints.shape == (n, robot.n_joints) and measured.shape == (n, 3)
     if point_of_row is not None:
         shapes_ok = shapes_ok and point_of_row.shape == (n,) and offsets is not None
-    if frame == "known" or n < 3 or not shapes_ok or not (np.isfinite(measured).all() and np.isfinite(joints).all()):
-        if frame == "unknown" and not shapes_ok:
-            return robot, None  # the engine names what is wrong with the data
-        if frame != "unknown" or n < 3:
-            return robot, None
+    if frame == "known" or n < 3 or not shapes_ok:
+        return robot, None  # (bad shapes: the engine names what is wrong with the data)
     if frame == "auto" and n > SCREEN_ROWS:
         # Most data sit near their model: decide that on evenly spaced rows before predicting every row (at
         # n = 10 000 the full check costs ~1 ms, a tenth of the calibration). Half the threshold keeps a margin for
-        # the sample's scatter.
+        # the sample's scatter. A NaN anywhere in the sample makes it inconclusive (the checks below see it).
         idx = np.arange(SCREEN_ROWS) * (n - 1) // (SCREEN_ROWS - 1)
         sub_pr = None if point_of_row is None else point_of_row[idx]
-        d = predicted(robot, joints[idx], sub_pr, offsets) - measured[idx]
+        d = (predicted(robot, joints[idx], sub_pr, offsets) - measured[idx]).ravel()
         with np.errstate(all="ignore"):
-            sub_rms = float(np.sqrt(np.einsum("ij,ij->", d, d) / SCREEN_ROWS))
-        if np.isfinite(sub_rms) and sub_rms <= FAR / 2:
+            sub_rms = float(np.sqrt(np.dot(d, d) / SCREEN_ROWS))
+        if sub_rms <= FAR / 2:  # False for NaN
             return robot, None
+    if frame == "auto" and not (np.isfinite(measured).all() and np.isfinite(joints).all()):
+        return robot, None  # absurd measurements: the engine and the checks name them
     pred = predicted(robot, joints, point_of_row, offsets)
     with np.errstate(all="ignore"):
         nominal_rms = float(np.sqrt(np.mean(np.sum((pred - measured) ** 2, axis=1))))
