@@ -3,9 +3,9 @@
 //! * [`Pool`]: N candidate configurations, each a block of σ-weighted identification-Jacobian rows (from raw rows
 //!   or from any [`kinecal_identify::Model`] with [`Pool::from_model`]), column-scaled, with optional groups, joint
 //!   vectors, must-include candidates and a filter.
-//! * [`indices`]: the observability indices O1–O5 of any set (Borm & Menq 1991, Driels & Pathre 1990, Nahvi,
+//! * [`indices()`]: the observability indices O1–O5 of any set (Borm & Menq 1991, Driels & Pathre 1990, Nahvi,
 //!   Hollerbach & Hayward 1994, Nahvi & Hollerbach 1996, Sun & Hollerbach 2008), exact from the singular values.
-//! * [`detmax`]: Mitchell's DETMAX (1974) with excursions and failure sets, exact rank-r determinant-lemma scoring on
+//! * [`detmax()`]: Mitchell's DETMAX (1974) with excursions and failure sets, exact rank-r determinant-lemma scoring on
 //!   Cholesky factors with Woodbury-updated candidate scores, parallel pool sweeps and parallel seeded starts,
 //!   cancellation and progress, per-group quotas, must-include candidates and a minimum joint-space distance.
 //!

@@ -30,7 +30,7 @@ pub enum Quota {
 pub struct DetmaxOptions {
     /// Number of configurations to select.
     pub n: usize,
-    /// The objective (see [`crate::indices`]); O2–O5 use a D-criterion screening for additions (module docs).
+    /// The objective (see [`crate::indices()`]); O2–O5 use a D-criterion screening for additions (module docs).
     pub objective: Index,
     /// Independent starts, run in parallel; the best design is kept. `None` (the default): 2 for pools of 2 000
     /// candidates or more (the cores of the reference machine: each start costs a full run), more for small pools,
@@ -93,7 +93,7 @@ pub struct Progress {
 /// Cancellation flag and progress callback of a run (both optional).
 #[derive(Clone, Copy, Default)]
 pub struct Control<'a> {
-    /// Set to true (from any thread) to stop the run with [`DesignError::Cancelled`].
+    /// Set to true (from any thread) to stop the run with [`DesignError::Cancelled`](crate::DesignError::Cancelled).
     pub cancel: Option<&'a AtomicBool>,
     /// Called from worker threads with the progress of each start.
     pub progress: Option<&'a (dyn Fn(&Progress) + Sync)>,
