@@ -4,14 +4,15 @@
 //! compliance terms with every geometric parameter — agrees with central differences of the exact model.
 #![allow(clippy::unwrap_used, missing_docs)]
 
+mod joint_errors_common;
+
+use joint_errors_common::{fd_jacobian, max_rel};
 use kinecal_kinematics::eval::{
-    effective_joints, fk_batch, joint_error_jacobian_batch, joint_torques, rotation_error,
-    JacobianKind, Program, Span,
+    effective_joints, joint_error_jacobian_batch, joint_torques, JacobianKind, Program, Span,
 };
 use kinecal_kinematics::robot::{GravitySpec, Mass};
 use kinecal_kinematics::testing::robot_spec;
 use kinecal_kinematics::{builtin, FramePose, JointType, KinematicsError, Robot, RobotSpec, Unit};
-use nalgebra::Matrix3;
 use proptest::prelude::*;
 use std::f64::consts::PI;
 
@@ -56,63 +57,6 @@ fn gravity_robot() -> impl Strategy<Value = (Robot, Vec<f64>)> {
 }
 
 /// End frames of the exact model (joint errors included) at parameter values `v`.
-fn frames(robot: &Robot, v: &[f64], q: &[f64]) -> Vec<f64> {
-    let mut qe = vec![0.0; q.len()];
-    effective_joints(robot, v, q, None, &mut qe).unwrap();
-    let prog = Program::with_values(robot, v, Span::default(), &[]).unwrap();
-    let mut out = vec![0.0; 16 * (q.len() / robot.n_joints())];
-    fk_batch(&prog, &qe, &mut out).unwrap();
-    out
-}
-
-fn rot(f: &[f64]) -> Matrix3<f64> {
-    Matrix3::new(f[0], f[1], f[2], f[4], f[5], f[6], f[8], f[9], f[10])
-}
-
-/// Central-difference pose Jacobian (rows `[dp; dω]`, row-major `(6n) × m`) of the exact model.
-fn fd_jacobian(robot: &Robot, q: &[f64], cols: &[usize]) -> Vec<f64> {
-    let n = q.len() / robot.n_joints();
-    let m = cols.len();
-    let v0 = robot.values();
-    let mut out = vec![0.0; 6 * n * m];
-    for (k, &p) in cols.iter().enumerate() {
-        let h = if robot.parameters()[p].unit == Unit::Compliance {
-            1e-9
-        } else {
-            1e-6
-        };
-        let (mut vp, mut vm) = (v0.clone(), v0.clone());
-        vp[p] += h;
-        vm[p] -= h;
-        let (fp, fm) = (frames(robot, &vp, q), frames(robot, &vm, q));
-        for i in 0..n {
-            let (a, b) = (&fp[16 * i..16 * i + 16], &fm[16 * i..16 * i + 16]);
-            for r in 0..3 {
-                out[(6 * i + r) * m + k] = (a[4 * r + 3] - b[4 * r + 3]) / (2.0 * h);
-            }
-            let w = rotation_error(&rot(b), &rot(a)) / (2.0 * h);
-            for r in 0..3 {
-                out[(6 * i + 3 + r) * m + k] = w[r];
-            }
-        }
-    }
-    out
-}
-
-/// Largest column-wise relative difference over all rows.
-fn max_rel(a: &[f64], b: &[f64], m: usize) -> f64 {
-    let rows = a.len() / m;
-    (0..m)
-        .map(|k| {
-            let d = (0..rows)
-                .map(|r| (a[r * m + k] - b[r * m + k]).abs())
-                .fold(0.0, f64::max);
-            let s = (0..rows).map(|r| b[r * m + k].abs()).fold(1.0, f64::max);
-            d / s
-        })
-        .fold(0.0, f64::max)
-}
-
 fn analytic(robot: &Robot, q: &[f64], cols: &[usize]) -> Vec<f64> {
     let v = robot.values();
     let prog = Program::with_values(robot, &v, Span::default(), cols).unwrap();
@@ -202,7 +146,7 @@ proptest! {
         let (robot, q) = rq;
         let cols: Vec<usize> = (0..robot.parameters().len()).collect();
         let a = analytic(&robot, &q, &cols);
-        let f = fd_jacobian(&robot, &q, &cols);
+        let f = fd_jacobian(&robot, &q, None, &cols);
         let e = max_rel(&a, &f, cols.len());
         prop_assert!(e <= 1e-6, "max relative column error {e:e}");
     }
@@ -231,7 +175,7 @@ fn kr6_coupling_is_included_and_matters() {
     ];
     let cols = r.identified_indices();
     let a = analytic(&r, &q, &cols);
-    let f = fd_jacobian(&r, &q, &cols);
+    let f = fd_jacobian(&r, &q, None, &cols);
     let e = max_rel(&a, &f, cols.len());
     assert!(e <= 1e-7, "max relative column error {e:e}");
     // Without the coupling: the geometric kernels' columns at the effective joints, compliance columns as analytic.

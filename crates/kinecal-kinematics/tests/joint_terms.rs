@@ -3,15 +3,16 @@
 //! exact model; the approach-direction rule against a brute force; the fast path; and the typed errors.
 #![allow(clippy::unwrap_used, clippy::panic, missing_docs)]
 
+mod joint_errors_common;
+
+use joint_errors_common::{fd_jacobian, max_rel};
 use kinecal_kinematics::eval::{
-    approach_directions, direction_thresholds, effective_joints, fk_batch,
-    identification_jacobian_batch, joint_error_jacobian_batch, rotation_error, JacobianKind,
-    Program, Span,
+    approach_directions, direction_thresholds, effective_joints, identification_jacobian_batch,
+    joint_error_jacobian_batch, JacobianKind, Program, Span,
 };
 use kinecal_kinematics::robot::{GravitySpec, Harmonic, JointTermsSpec, Mass};
 use kinecal_kinematics::testing::robot_spec;
 use kinecal_kinematics::{JointType, KinematicsError, LinkSpec, Robot, RobotSpec, Unit};
-use nalgebra::Matrix3;
 use proptest::prelude::*;
 use std::f64::consts::PI;
 
@@ -79,58 +80,6 @@ fn terms_robot() -> impl Strategy<Value = (Robot, Vec<f64>, Vec<f64>)> {
         })
 }
 
-fn frames(robot: &Robot, v: &[f64], q: &[f64], d: &[f64]) -> Vec<f64> {
-    let mut qe = vec![0.0; q.len()];
-    effective_joints(robot, v, q, Some(d), &mut qe).unwrap();
-    let prog = Program::with_values(robot, v, Span::default(), &[]).unwrap();
-    let mut out = vec![0.0; 16 * (q.len() / robot.n_joints())];
-    fk_batch(&prog, &qe, &mut out).unwrap();
-    out
-}
-
-fn rot(f: &[f64]) -> Matrix3<f64> {
-    Matrix3::new(f[0], f[1], f[2], f[4], f[5], f[6], f[8], f[9], f[10])
-}
-
-/// Central-difference pose Jacobian (rows `[dp; dω]`, row-major `(6n) × m`) of the exact model, with one Richardson
-/// step (steps h and h/2: truncation error O(h⁴)).
-fn fd_jacobian(robot: &Robot, q: &[f64], d: &[f64], cols: &[usize]) -> Vec<f64> {
-    let n = q.len() / robot.n_joints();
-    let m = cols.len();
-    let v0 = robot.values();
-    let mut out = vec![0.0; 6 * n * m];
-    let central = |p: usize, h: f64| {
-        let (mut vp, mut vm) = (v0.clone(), v0.clone());
-        vp[p] += h;
-        vm[p] -= h;
-        let (fp, fm) = (frames(robot, &vp, q, d), frames(robot, &vm, q, d));
-        let mut c = vec![0.0; 6 * n];
-        for i in 0..n {
-            let (a, b) = (&fp[16 * i..16 * i + 16], &fm[16 * i..16 * i + 16]);
-            for r in 0..3 {
-                c[6 * i + r] = (a[4 * r + 3] - b[4 * r + 3]) / (2.0 * h);
-            }
-            let w = rotation_error(&rot(b), &rot(a)) / (2.0 * h);
-            for r in 0..3 {
-                c[6 * i + 3 + r] = w[r];
-            }
-        }
-        c
-    };
-    for (k, &p) in cols.iter().enumerate() {
-        let h = if robot.parameters()[p].unit == Unit::Compliance {
-            1e-7
-        } else {
-            1e-4
-        };
-        let (c1, c2) = (central(p, h), central(p, h / 2.0));
-        for r in 0..6 * n {
-            out[r * m + k] = (4.0 * c2[r] - c1[r]) / 3.0;
-        }
-    }
-    out
-}
-
 fn analytic(robot: &Robot, q: &[f64], d: Option<&[f64]>, cols: &[usize]) -> Vec<f64> {
     let v = robot.values();
     let prog = Program::with_values(robot, &v, Span::default(), cols).unwrap();
@@ -149,20 +98,6 @@ fn analytic(robot: &Robot, q: &[f64], d: Option<&[f64]>, cols: &[usize]) -> Vec<
     )
     .unwrap();
     jac
-}
-
-/// Largest column-wise relative difference over all rows.
-fn max_rel(a: &[f64], b: &[f64], m: usize) -> f64 {
-    let rows = a.len() / m;
-    (0..m)
-        .map(|k| {
-            let d = (0..rows)
-                .map(|r| (a[r * m + k] - b[r * m + k]).abs())
-                .fold(0.0, f64::max);
-            let s = (0..rows).map(|r| b[r * m + k].abs()).fold(1.0, f64::max);
-            d / s
-        })
-        .fold(0.0, f64::max)
 }
 
 /// The order rule, brute force: for each row and joint, walk back through the rows of its set (found by scanning
@@ -206,7 +141,7 @@ proptest! {
         let (robot, q, d) = rqd;
         let cols: Vec<usize> = (0..robot.parameters().len()).collect();
         let a = analytic(&robot, &q, Some(&d), &cols);
-        let f = fd_jacobian(&robot, &q, &d, &cols);
+        let f = fd_jacobian(&robot, &q, Some(&d), &cols);
         let e = max_rel(&a, &f, cols.len());
         prop_assert!(e <= 1e-7, "max relative column error {e:e}");
     }
