@@ -34,14 +34,21 @@ on the nominal geometry (``compliant nominal``) shows the closed form through th
 kinecal runs batches of ≥ 512 poses in parallel on rayon's pool: it is timed in this process (all cores) and, with
 ``--threads1``, reported as measured in a child with ``RAYON_NUM_THREADS=1``.
 
+``OPENBLAS_NUM_THREADS`` defaults to 1 here (set it to override), as in the other benches: after the peers' numpy
+calls, idle OpenBLAS threads busy-wait and take a core from kinecal's threads in the rows that follow; the peers'
+3 × 3 and 6 × 6 products gain nothing from threaded BLAS.
+
 Run: ``python benches/bench_ik.py [--n N] [--n-ikpy M] [--repeats R]``.
 """
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy is imported; see the module docstring
+
 import argparse
 import datetime
-import os
 import platform
 import subprocess
 import sys
@@ -246,7 +253,8 @@ def main() -> None:
     cpu = next((ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name")), "?")
     print(
         f"# {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC; {cpu}, {os.cpu_count()} logical CPUs; "
-        f"RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', '(all)')}; Python {platform.python_version()}; "
+        f"RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', '(all)')}; "
+        f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}; Python {platform.python_version()}; "
         f"kinecal {kinecal.__version__}"
     )
     if not args.no_peers:

@@ -7,7 +7,8 @@
 
 mod split;
 
-use split::{chunk_len, piece_len, Part};
+pub(crate) use split::chunk_len;
+use split::{piece_len, Part};
 
 use kinecal_kinematics::KinematicsError;
 use rayon::prelude::*;

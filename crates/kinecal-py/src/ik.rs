@@ -63,11 +63,11 @@ const MIN_CHUNK: usize = 256;
 /// with more is reported `"truncated"` with the number found.
 const MAX_SLOTS: usize = 512;
 
-/// Chunk length for `n` independent items on the global pool, or `None` to run on the calling thread.
+/// Poses per parallel chunk for a batch of `n`, or `None` to run serially: the FK batches' rule (a multiple of the
+/// thread count of about equal chunks, at most 4 per thread, each ≥ `min_chunk`), so that both threads get the same
+/// work (7 chunks on 2 threads left one thread a third idle at the end).
 pub(crate) fn chunk_len(n: usize, min_chunk: usize) -> Option<usize> {
-    let threads = rayon::current_num_threads();
-    let parts = (n / min_chunk.max(1)).min(4 * threads);
-    (threads >= 2 && parts >= 2).then(|| n.div_ceil(parts))
+    crate::batch::chunk_len(n, rayon::current_num_threads(), min_chunk)
 }
 
 /// A fallible `vec![value; len]` (MemoryError instead of an abort for a huge batch).
