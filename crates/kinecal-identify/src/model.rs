@@ -235,6 +235,24 @@ pub fn check_call<M: Model + ?Sized>(
     Ok(())
 }
 
+/// Check the arguments of a [`Model::normal_equations`] call: those of [`check_call`], the `free` indices and the
+/// sizes of `row_weights` and `gram` ([`check_gram_call`]). For implementers.
+///
+/// # Errors
+/// As [`check_call`] and [`check_gram_call`].
+pub fn check_normal_call<M: Model + ?Sized>(
+    model: &M,
+    x: &[f64],
+    free: &[usize],
+    row_weights: Option<&[f64]>,
+    r: &[f64],
+    gram: &MatMut<'_, f64>,
+) -> Result<()> {
+    check_call(model, x, r, None)?;
+    check_free(free, model.parameters().len())?;
+    check_gram_call(model.n_residuals(), free.len(), row_weights, gram)
+}
+
 /// Check that `free` holds distinct parameter indices below `np`.
 pub(crate) fn check_free(free: &[usize], np: usize) -> Result<()> {
     let mut seen = vec![false; np];

@@ -12,7 +12,7 @@
 
 use super::chain::Chain;
 use crate::error::Result;
-use faer::{Accum, Mat, MatMut, Par};
+use faer::{Mat, MatMut};
 use kinecal_kinematics::eval::{
     effective_joints, fk_batch, joint_error_jacobian_batch, positions_batch,
 };
@@ -286,20 +286,7 @@ impl Chain {
                             }
                         }
                     }
-                    let av = faer::MatRef::from_column_major_slice_with_stride(
-                        &a[..(k * ld + nrows)],
-                        nrows,
-                        k + 1,
-                        ld,
-                    );
-                    faer::linalg::matmul::matmul(
-                        g.as_mut(),
-                        Accum::Add,
-                        av.transpose(),
-                        av,
-                        1.0,
-                        Par::Seq,
-                    );
+                    super::gram::add_gram(g.as_mut(), &a, nrows, k + 1, ld);
                     c0 += chunk;
                 }
                 s.a = a;

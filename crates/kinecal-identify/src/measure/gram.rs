@@ -86,20 +86,7 @@ impl Chain {
                         }
                     }
                 }
-                let av = faer::MatRef::from_column_major_slice_with_stride(
-                    &a[..(k * ld + rows)],
-                    rows,
-                    k + 1,
-                    ld,
-                );
-                faer::linalg::matmul::matmul(
-                    g.as_mut(),
-                    Accum::Add,
-                    av.transpose(),
-                    av,
-                    1.0,
-                    Par::Seq,
-                );
+                add_gram(g.as_mut(), &a, rows, k + 1, ld);
                 c0 += len;
             }
             CHUNK_BUFFER.with(|b| *b.borrow_mut() = a);
@@ -107,6 +94,18 @@ impl Chain {
         };
         sum_of_tasks(r, 3 * task_len, task, gram)
     }
+}
+
+/// `g += AᵀA` for the chunk matrix `A` (`rows × cols`, column-major in `a` with leading dimension `ld`): the product
+/// every fused normal-equation chunk ends with, on the calling thread (chunks already run in parallel).
+pub(crate) fn add_gram(g: MatMut<'_, f64>, a: &[f64], rows: usize, cols: usize, ld: usize) {
+    let av = faer::MatRef::from_column_major_slice_with_stride(
+        &a[..((cols - 1) * ld + rows)],
+        rows,
+        cols,
+        ld,
+    );
+    faer::linalg::matmul::matmul(g, Accum::Add, av.transpose(), av, 1.0, Par::Seq);
 }
 
 /// Run `task(t, rows)` on consecutive pieces of `r` of `piece` entries (in parallel when there are several) and

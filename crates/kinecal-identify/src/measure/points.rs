@@ -10,7 +10,7 @@ use super::chain::Chain;
 use super::chunks::Configs;
 use crate::alloc;
 use crate::error::{check_finite, data, data_at, shape, Result};
-use crate::model::{check_call, check_free, check_gram_call, BlockKind, Model};
+use crate::model::{check_call, check_normal_call, BlockKind, Model};
 use faer::MatMut;
 use kinecal_kinematics::{JacobianKind, Parameter, Robot, Unit};
 
@@ -232,9 +232,7 @@ impl Model for PointsModel {
         r: &mut [f64],
         gram: MatMut<'_, f64>,
     ) -> Result<()> {
-        check_call(self, x, r, None)?;
-        check_free(free, self.base.params.len())?;
-        check_gram_call(self.base.rows(), free.len(), row_weights, &gram)?;
+        check_normal_call(self, x, free, row_weights, r, &gram)?;
         let chain = &self.base.chain;
         let np = chain.np;
         let split = chain.split_free(free);

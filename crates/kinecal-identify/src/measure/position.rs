@@ -5,7 +5,7 @@ use super::chain::{put, tcp, Chain};
 use super::check_points;
 use super::chunks::Configs;
 use crate::error::Result;
-use crate::model::{check_call, check_free, check_gram_call, BlockKind, Model};
+use crate::model::{check_call, check_normal_call, BlockKind, Model};
 use faer::reborrow::ReborrowMut;
 use faer::MatMut;
 use kinecal_kinematics::{JacobianKind, Robot};
@@ -99,9 +99,7 @@ impl Model for PositionModel {
         r: &mut [f64],
         gram: MatMut<'_, f64>,
     ) -> Result<()> {
-        check_call(self, x, r, None)?;
-        check_free(free, self.base.params.len())?;
-        check_gram_call(self.base.rows(), free.len(), row_weights, &gram)?;
+        check_normal_call(self, x, free, row_weights, r, &gram)?;
         let meas = &self.measured;
         if !self.base.chain.fused(x, free) {
             // Joint-error terms (compliance): the joint-error Jacobian, chunk by chunk.

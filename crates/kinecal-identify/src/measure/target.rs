@@ -4,7 +4,7 @@ use super::base::{model_accessors, serial_model_methods, Base};
 use super::chain::{put, tcp, Chain};
 use super::chunks::Configs;
 use crate::error::{check_finite, data, data_at, shape, Result};
-use crate::model::{check_call, check_free, check_gram_call, BlockKind, Model};
+use crate::model::{check_call, check_normal_call, BlockKind, Model};
 use faer::reborrow::ReborrowMut;
 use faer::MatMut;
 use kinecal_kinematics::{JacobianKind, Parameter, Robot, Unit};
@@ -196,9 +196,7 @@ impl Model for TargetModel {
         r: &mut [f64],
         gram: MatMut<'_, f64>,
     ) -> Result<()> {
-        check_call(self, x, r, None)?;
-        check_free(free, self.base.params.len())?;
-        check_gram_call(self.base.rows(), free.len(), row_weights, &gram)?;
+        check_normal_call(self, x, free, row_weights, r, &gram)?;
         let chain = &self.base.chain;
         let np = chain.np;
         let targets = &self.targets;
