@@ -2,81 +2,31 @@
 //! joint values for the FK-type batches, the directions and payload arguments, the approach-direction rule.
 
 use crate::errors::{raise, Kind};
-use kinecal_kinematics::eval::effective_joints;
+use kinecal_kinematics::eval::EffectiveJoints;
 use kinecal_kinematics::robot::Mass;
 use kinecal_kinematics::{KinematicsError, Robot};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
-/// The joints `q` (n × J) of `robot` as the geometric kernels must see them, per chunk of a parallel batch: the
-/// readings when the robot's joint-error terms are inactive (no copy, no cost), otherwise the effective joints
-/// (compliance, backlash, periodic terms) of the chunk. `directions` (the approach directions, n × J, needed for a
-/// non-zero backlash) are checked once over the whole array, so that their errors name the row.
-pub(crate) struct EffectiveJoints<'a> {
+/// The joint-error layer of `robot` for the `n` configurations of `q` (n × J), set up once for a whole batch: its
+/// [`EffectiveJoints::eval_rows`] gives each parallel chunk its effective joints with the approach directions of its
+/// own rows. `directions` (n × J, −1/0/+1) are checked here over the whole array, so that their errors name the row
+/// — also when the layer is inactive (an unused array is still refused when malformed).
+///
+/// # Errors
+/// The directions check; the layer's set-up errors (a non-zero backlash without directions, a zero gain, …).
+pub(crate) fn layer<'a>(
     robot: &'a Robot,
-    values: Vec<f64>,
+    values: &'a [f64],
+    q: &[f64],
     directions: Option<&'a [f64]>,
-    active: bool,
-}
-
-impl<'a> EffectiveJoints<'a> {
-    /// # Errors
-    /// The directions check (shape, values −1/0/+1), also when the layer is inactive.
-    pub(crate) fn new(
-        robot: &'a Robot,
-        q: &[f64],
-        directions: Option<&'a [f64]>,
-    ) -> Result<Self, KinematicsError> {
-        let values = robot.values();
-        let nj = robot.n_joints();
-        if let Some(d) = directions {
-            let n = q.len() / nj.max(1);
-            kinecal_kinematics::eval::check_directions("directions", d, n, nj, false)?;
-        }
-        let active = robot.joint_errors_active(&values, &[]);
-        Ok(EffectiveJoints {
-            robot,
-            values,
-            directions,
-            active,
-        })
+) -> Result<EffectiveJoints<'a>, KinematicsError> {
+    let nj = robot.n_joints();
+    let n = q.len() / nj.max(1);
+    if let Some(d) = directions {
+        kinecal_kinematics::eval::check_directions("directions", d, n, nj, false)?;
     }
-
-    /// Whether the joint-error layer changes the joints (then chunks cost more: the caller may make them smaller).
-    pub(crate) fn active(&self) -> bool {
-        self.active
-    }
-
-    /// `kernel` on the chunk `qp` that starts `start` values into `q`, as the kernels must see it.
-    ///
-    /// # Errors
-    /// The joint-error layer's and the kernel's.
-    pub(crate) fn eval(
-        &self,
-        qp: &[f64],
-        start: usize,
-        kernel: impl FnOnce(&[f64]) -> Result<(), KinematicsError>,
-    ) -> Result<(), KinematicsError> {
-        if !self.active {
-            return kernel(qp);
-        }
-        let d = match self.directions {
-            Some(d) => Some(d.get(start..start + qp.len()).ok_or_else(|| {
-                KinematicsError::InvalidModel {
-                    reason: "a chunk of joints outside its array".into(),
-                }
-            })?),
-            None => None,
-        };
-        let mut qe = Vec::new();
-        qe.try_reserve_exact(qp.len())
-            .map_err(|_| KinematicsError::InvalidModel {
-                reason: format!("cannot allocate {} effective joint values", qp.len()),
-            })?;
-        qe.resize(qp.len(), 0.0);
-        effective_joints(self.robot, &self.values, qp, d, &mut qe)?;
-        kernel(&qe)
-    }
+    EffectiveJoints::new(robot, values, n, directions)
 }
 
 /// A payload from Python arguments: both None is no payload; a centre of mass needs a mass and the reverse.

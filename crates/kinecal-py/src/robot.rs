@@ -90,12 +90,24 @@ fn fk_type_batch(
         let prog = Program::new(robot, span, &[])?;
         // Joint errors (compliance, backlash, periodic terms): the kernels see the effective joint values, made per
         // chunk in parallel (a chunk then costs ≈ 10× more: Jacobian-sized chunks).
-        let eff = joint_errors::EffectiveJoints::new(robot, q, d)?;
-        let min_chunk = if eff.active() { MIN_CHUNK } else { min_chunk };
+        let values = robot.values();
+        let layer = joint_errors::layer(robot, &values, q, d)?;
+        if !layer.active() {
+            return run_batch(q, n, nj, min_chunk, &mut out, None, |qp, o, _| {
+                kernel(&prog, qp, o)
+            });
+        }
         let q0 = q.as_ptr() as usize;
-        run_batch(q, n, nj, min_chunk, &mut out, None, |qp, o, _| {
-            let start = (qp.as_ptr() as usize - q0) / std::mem::size_of::<f64>();
-            eff.eval(qp, start, |qe| kernel(&prog, qe, o))
+        run_batch(q, n, nj, MIN_CHUNK, &mut out, None, |qp, o, _| {
+            let first = (qp.as_ptr() as usize - q0) / std::mem::size_of::<f64>() / nj;
+            let mut qe = Vec::new();
+            qe.try_reserve_exact(qp.len())
+                .map_err(|_| KinematicsError::InvalidModel {
+                    reason: format!("cannot allocate {} effective joint values", qp.len()),
+                })?;
+            qe.resize(qp.len(), 0.0);
+            layer.eval_rows(first, qp, &mut qe)?;
+            kernel(&prog, &qe, o)
         })
     })?;
     Ok((out, n))

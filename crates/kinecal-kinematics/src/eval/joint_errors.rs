@@ -147,13 +147,33 @@ impl<'a> EffectiveJoints<'a> {
     /// # Errors
     /// Shape and finiteness errors naming `joints` or `q_eff`.
     pub fn eval(&self, q: &[f64], q_eff: &mut [f64]) -> Result<()> {
-        let nj = self.nj;
-        let n = check_joints(q, nj)?;
+        let n = check_joints(q, self.nj)?;
         if n != self.n {
             return Err(crate::error::shape(
                 "joints",
                 format!("{} configurations (as the layer was set up for)", self.n),
                 n.to_string(),
+            ));
+        }
+        self.eval_rows(0, q, q_eff)
+    }
+
+    /// The effective joints of rows `first …` of the `n` configurations the layer was set up for (`q`: those rows'
+    /// readings, `rows × J`) into `q_eff`: a parallel caller's chunk, with the approach directions of its own rows.
+    ///
+    /// # Errors
+    /// Shape and finiteness errors naming `joints` (also for rows beyond the layer's `n`) or `q_eff`.
+    pub fn eval_rows(&self, first: usize, q: &[f64], q_eff: &mut [f64]) -> Result<()> {
+        let nj = self.nj;
+        let n = check_joints(q, nj)?;
+        if first + n > self.n {
+            return Err(crate::error::shape(
+                "joints",
+                format!(
+                    "rows within the {} configurations the layer was set up for",
+                    self.n
+                ),
+                format!("rows {} to {}", first + 1, first + n),
             ));
         }
         check_len("q_eff", q_eff.len(), q.len(), || {
@@ -177,7 +197,7 @@ impl<'a> EffectiveJoints<'a> {
                 .zip(q_eff.chunks_exact_mut(nj))
                 .enumerate()
             {
-                t.deflections(i, qi, delta);
+                t.deflections(first + i, qi, delta);
                 for (j, v) in qo.iter_mut().enumerate() {
                     *v += delta[j] / t.gains[j];
                 }
