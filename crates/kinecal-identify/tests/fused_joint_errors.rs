@@ -6,6 +6,8 @@
 //! `dense_normal_equations`; its residuals are the ones `jacobian` writes.
 #![allow(clippy::unwrap_used, clippy::panic, missing_docs)]
 
+mod common;
+
 use faer::Mat;
 use kinecal_identify::measure::{PointsModel, PositionModel, TargetModel};
 use kinecal_identify::model::dense_normal_equations;
@@ -44,13 +46,7 @@ fn robots(rng: &mut Rng) -> (Robot, Vec<f64>) {
         }
     }
     let deg = std::f64::consts::PI / 180.0 * 1e-3;
-    for (name, c) in [
-        ("j2.c", 2.987),
-        ("j3.c", -3.238),
-        ("j4.c", -8.723),
-        ("j5.c", -25.489),
-        ("j6.c", -28.161),
-    ] {
+    for (name, c) in common::TABLE51_COMPLIANCE {
         v[nominal.param_index(name).unwrap()] = c * deg;
     }
     (nominal, v)

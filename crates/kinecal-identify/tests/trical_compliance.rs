@@ -14,6 +14,8 @@
 //!   selection.
 #![allow(clippy::unwrap_used, clippy::panic, missing_docs)]
 
+mod common;
+
 use kinecal_identify::measure::PositionModel;
 use kinecal_identify::{analyse, identify, Options, RankThreshold};
 use kinecal_kinematics::eval::{effective_joints, positions_batch, Program, Span};
@@ -36,13 +38,7 @@ impl Rng {
 }
 
 /// Icli 2020, Table 5.1: identified compliances, 10⁻³ °/(N·m).
-const TABLE51_C: [(&str, f64); 5] = [
-    ("j2.c", 2.987),
-    ("j3.c", -3.238),
-    ("j4.c", -8.723),
-    ("j5.c", -25.489),
-    ("j6.c", -28.161),
-];
+const TABLE51_C: [(&str, f64); 5] = common::TABLE51_COMPLIANCE;
 
 fn truth(nominal: &Robot) -> Robot {
     let table51 = builtin::load("kuka_kr6_r700_sixx_icli2020").unwrap();

@@ -1,8 +1,17 @@
-//! Shared test support: a small seeded RNG and the Hayes 2002 simulation set-up.
+//! Shared test support: a small seeded RNG, the Hayes 2002 simulation set-up and Icli's identified compliances.
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use kinecal_kinematics::eval::{positions_batch, Program, Span};
 use kinecal_kinematics::{builtin, Robot};
+
+/// Icli 2020, Table 5.1: the identified joint compliances of the KR6 R700 sixx, 10⁻³ °/(N·m).
+pub const TABLE51_COMPLIANCE: [(&str, f64); 5] = [
+    ("j2.c", 2.987),
+    ("j3.c", -3.238),
+    ("j4.c", -8.723),
+    ("j5.c", -25.489),
+    ("j6.c", -28.161),
+];
 
 /// splitmix64 with Box–Muller normals: reproducible without extra dependencies.
 pub struct Rng {
