@@ -110,9 +110,10 @@ pub fn identify<M: Model + ?Sized>(model: &M, options: &Options) -> Result<Ident
         return Err(ctx.rank_deficient(&mut f0, &all_cols));
     }
     let column_scale = f0.scale.clone();
-    let first = ctx.run(&x0, &ones, Some((f0, all_cols)))?;
+    let stats_before = stats_of(model, &r0)?;
+    let first = ctx.run(&x0, &ones, Some((f0, all_cols, r0)))?;
     let solved = reweight(&ctx, first, &column_scale)?;
-    finish(&ctx, solved, before, &r0)
+    finish(&ctx, solved, before, stats_before)
 }
 
 /// Check the model and options and set up the solver context.
@@ -179,8 +180,7 @@ fn reweight<M: Model + ?Sized>(ctx: &Ctx<'_, M>, first: Inner, dscale: &[f64]) -
     let mut iterations = inner.iterations;
     let mut reweightings = 0;
     let mut weights = alloc::filled("block weights", 1.0, model.blocks().len())?;
-    let mut rr = alloc::zeros("residuals", model.n_residuals())?;
-    model.residuals(&inner.x, &mut rr)?;
+    let mut rr = std::mem::take(&mut inner.residuals);
     let (mut scale, _, suspects) = robust_weights(
         model,
         &block_norms(model, &rr)?,
@@ -234,7 +234,7 @@ fn reweight<M: Model + ?Sized>(ctx: &Ctx<'_, M>, first: Inner, dscale: &[f64]) -
             reweightings += 1;
             inner = ctx.run(&x, &weights, None)?;
             iterations += inner.iterations;
-            model.residuals(&inner.x, &mut rr)?;
+            rr = std::mem::take(&mut inner.residuals);
         }
     }
     Ok(Solved {
@@ -253,7 +253,7 @@ fn finish<M: Model + ?Sized>(
     ctx: &Ctx<'_, M>,
     solved: Solved,
     before: Identifiability,
-    r0: &[f64],
+    residuals_before: crate::stats::ResidualStats,
 ) -> Result<Identification> {
     let (model, options, free, names) = (ctx.model, ctx.opts, &ctx.free, &ctx.names);
     let params = model.parameters();
@@ -374,7 +374,7 @@ fn finish<M: Model + ?Sized>(
         dof,
         before,
         after,
-        residuals_before: stats_of(model, r0)?,
+        residuals_before,
         residuals_after: stats_of(model, &solved.residuals)?,
         iterations: solved.iterations,
         reweightings: solved.reweightings,

@@ -38,7 +38,14 @@ pub(crate) struct Inner {
     /// The factorisation at `x` (at the previous iterate when the last step was below the step tolerance) and its
     /// columns.
     pub last: (Factor, Vec<usize>),
+    /// The (raw) residuals at `x`, from the evaluation that gave them: the analysis at the solution needs no
+    /// further model evaluation.
+    pub residuals: Vec<f64>,
 }
+
+/// One evaluation at an iterate: the factorisation, its columns (the free parameters not held at a bound) and the
+/// raw residuals.
+pub(crate) type At = (Factor, Vec<usize>, Vec<f64>);
 
 /// A step of the scaled problem, or the end of the iteration.
 enum Step {
@@ -91,24 +98,24 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
 
     /// Evaluate and factor at `x`: columns are the free parameters not held at a bound. The Gram path computes
     /// the spectral part unless the solver is in its fast (Cholesky) mode.
-    fn factor_at(&self, x: &[f64], block_w: &[f64]) -> Result<(Factor, Vec<usize>)> {
+    fn factor_at(&self, x: &[f64], block_w: &[f64]) -> Result<At> {
         let n = self.free.len();
         let spectral = !self.fast;
         if self.gram {
-            let (_, g) = evaluate_gram(self.model, x, &self.free, block_w)?;
+            let (r, g) = evaluate_gram(self.model, x, &self.free, block_w)?;
             let m = self.model.n_residuals();
             let cols = self.inactive(x, |c| g[(c, n)]);
             if cols.len() == n {
-                return Ok((factor_from_gram(g.as_ref(), m, spectral)?, cols));
+                return Ok((factor_from_gram(g.as_ref(), m, spectral)?, cols, r));
             }
             let k = cols.len();
             let idx = |j: usize| if j < k { cols[j] } else { n };
             let sub = Mat::from_fn(k + 1, k + 1, |i, j| g[(idx(i), idx(j))]);
-            return Ok((factor_from_gram(sub.as_ref(), m, spectral)?, cols));
+            return Ok((factor_from_gram(sub.as_ref(), m, spectral)?, cols, r));
         }
-        let (_, a) = evaluate(self.model, x, &self.free, block_w)?;
+        let (r, a) = evaluate(self.model, x, &self.free, block_w)?;
         if !self.bounded {
-            return Ok((factor(a)?, (0..n).collect()));
+            return Ok((factor(a)?, (0..n).collect(), r));
         }
         let cols = self.inactive(x, |c| {
             a.col(c)
@@ -118,14 +125,14 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                 .sum()
         });
         if cols.len() == n {
-            return Ok((factor(a)?, cols));
+            return Ok((factor(a)?, cols, r));
         }
         let m = a.nrows();
         let mut sub = crate::alloc::mat("the stacked Jacobian", m, cols.len() + 1)?;
         for (j, &c) in cols.iter().chain(std::iter::once(&n)).enumerate() {
             sub.col_mut(j).copy_from(a.col(c));
         }
-        Ok((factor(sub)?, cols))
+        Ok((factor(sub)?, cols, r))
     }
 
     /// The free columns not held at a bound; `grad(c)` is the `c`-th entry of `J_wᵀ r_w`.
@@ -230,16 +237,11 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
 
     /// Iterate from `x0` with block weights `block_w`; `init` is the factorisation at `x0` if already known
     /// (unbounded problems only).
-    pub fn run(
-        &self,
-        x0: &[f64],
-        block_w: &[f64],
-        init: Option<(Factor, Vec<usize>)>,
-    ) -> Result<Inner> {
+    pub fn run(&self, x0: &[f64], block_w: &[f64], init: Option<At>) -> Result<Inner> {
         let mut x = x0.to_vec();
         self.project(&mut x);
-        let (mut f, cols) = match init {
-            Some(fc) if !self.bounded => fc,
+        let (mut f, cols, r) = match init {
+            Some(at) if !self.bounded => at,
             _ => self.factor_at(&x, block_w)?,
         };
         if f.rss.sqrt() <= self.opts.kappa {
@@ -248,24 +250,20 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                 iterations: 0,
                 convergence: Convergence::ResidualBelowKappa,
                 last: (f, cols),
+                residuals: r,
             });
         }
         f.values()?;
         match self.opts.method {
-            Method::Lm => self.run_lm(x, block_w, f, cols),
-            Method::Svd | Method::Tikhonov { .. } => self.run_fixed(x, block_w, f, cols),
+            Method::Lm => self.run_lm(x, block_w, (f, cols, r)),
+            Method::Svd | Method::Tikhonov { .. } => self.run_fixed(x, block_w, (f, cols, r)),
         }
     }
 
     /// Levenberg–Marquardt: a trial is accepted when the actual reduction is more than 10⁻⁴ of the predicted one;
     /// μ follows Nielsen's rule.
-    fn run_lm(
-        &self,
-        mut x: Vec<f64>,
-        block_w: &[f64],
-        mut f: Factor,
-        mut cols: Vec<usize>,
-    ) -> Result<Inner> {
+    fn run_lm(&self, mut x: Vec<f64>, block_w: &[f64], at: At) -> Result<Inner> {
+        let (mut f, mut cols, mut rx) = at;
         let o = self.opts;
         let wrow = row_weights(self.model, block_w)?;
         let mut cost = f.rss;
@@ -284,6 +282,7 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                         iterations: it - 1,
                         convergence,
                         last: (f, cols),
+                        residuals: rx,
                     })
                 }
             };
@@ -324,9 +323,10 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                         iterations: it,
                         convergence: Convergence::SmallStep,
                         last: (f, cols),
+                        residuals: rtrial,
                     });
                 }
-                (f, cols) = match trial_factor {
+                (f, cols, rx) = match trial_factor {
                     Some(fc) => fc,
                     None => self.factor_at(&x, block_w)?,
                 };
@@ -340,6 +340,7 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                         iterations: it,
                         convergence: c,
                         last: (f, cols),
+                        residuals: rx,
                     });
                 }
             } else {
@@ -350,6 +351,7 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                         iterations: it,
                         convergence: Convergence::NoFurtherReduction,
                         last: (f, cols),
+                        residuals: rx,
                     });
                 }
                 mu *= nu;
@@ -364,13 +366,8 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
 
     /// Hayes' truncated SVD and Tikhonov: every step is taken; a residual that grows by 10¹² or becomes non-finite
     /// is [`IdentifyError::Diverged`].
-    fn run_fixed(
-        &self,
-        mut x: Vec<f64>,
-        block_w: &[f64],
-        mut f: Factor,
-        mut cols: Vec<usize>,
-    ) -> Result<Inner> {
+    fn run_fixed(&self, mut x: Vec<f64>, block_w: &[f64], at: At) -> Result<Inner> {
+        let (mut f, mut cols, mut rx) = at;
         let o = self.opts;
         let mut cost = f.rss;
         let cost0 = cost;
@@ -383,6 +380,7 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                         iterations: it - 1,
                         convergence,
                         last: (f, cols),
+                        residuals: rx,
                     })
                 }
             };
@@ -391,18 +389,18 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
             let old = cost;
             let res = self.factor_at(&x, block_w);
             let bad = match &res {
-                Ok((g, _)) => !g.rss.is_finite() || g.rss > 1e12 * (cost0 + f64::MIN_POSITIVE),
+                Ok((g, _, _)) => !g.rss.is_finite() || g.rss > 1e12 * (cost0 + f64::MIN_POSITIVE),
                 Err(IdentifyError::NonFinite { .. }) => true,
                 Err(_) => false,
             };
             if bad {
                 return Err(IdentifyError::Diverged {
                     iterations: it,
-                    residual_norm: res.map(|(g, _)| g.rss.sqrt()).unwrap_or(f64::NAN),
+                    residual_norm: res.map(|(g, _, _)| g.rss.sqrt()).unwrap_or(f64::NAN),
                     initial_residual_norm: cost0.sqrt(),
                 });
             }
-            (f, cols) = res?;
+            (f, cols, rx) = res?;
             cost = f.rss;
             let actual = old - cost;
             if let Some(c) = self.converged(&f, cost, old, actual.abs(), t.pred.abs(), t.small_step)
@@ -412,6 +410,7 @@ impl<M: Model + ?Sized> Ctx<'_, M> {
                     iterations: it,
                     convergence: c,
                     last: (f, cols),
+                    residuals: rx,
                 });
             }
         }

@@ -308,6 +308,10 @@ fn points_model_fused_equals_dense() {
         agree(&unknown, &x, &free_of(&unknown), Some(&w), 1e-12);
         let points: Vec<usize> = (v.len()..unknown.parameters().len()).collect();
         agree(&unknown, &x, &points, None, 1e-12);
+        // Robot columns not first and not in parameter order (rows written entry by entry).
+        let mut mixed = free_of(&unknown);
+        mixed.reverse();
+        agree(&unknown, &x, &mixed, Some(&w), 1e-12);
     }
 }
 

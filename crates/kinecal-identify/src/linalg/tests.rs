@@ -101,7 +101,15 @@ fn factor_matches_direct_svd() {
 #[test]
 fn eigenvalues_match_full_decomposition() {
     let mut seed = 5;
-    for (m, n) in [(300usize, 26usize), (40, 12), (8, 12), (50, 1), (60, 3)] {
+    for (m, n) in [
+        (300usize, 26usize),
+        (200, 31),
+        (40, 12),
+        (8, 12),
+        (50, 1),
+        (30, 2),
+        (60, 3),
+    ] {
         let mut a = Mat::from_fn(m, n + 1, |_, _| lcg(&mut seed));
         if n > 4 {
             for i in 0..m {

@@ -1,6 +1,6 @@
 //! Chunked evaluation of the serial measurement models through the joint-error layer: residuals, and the fused
-//! normal equations `[W J | W r]ᵀ[W J | W r]` of models whose Jacobian comes from
-//! [`joint_error_jacobian_batch`] (joint compliance, and models with several measured points per pose).
+//! normal equations `[W J | W r]ᵀ[W J | W r]` of models whose Jacobian comes from the joint-error layer's
+//! [`JointErrorJacobian`] (joint compliance, and models with several measured points per pose).
 //!
 //! Measurements (3 residual rows each) are taken in chunks of consecutive measurements; a chunk evaluates
 //! the chain once for every run of consecutive measurements at the same configuration (the several points of a pose
@@ -13,9 +13,7 @@
 use super::chain::Chain;
 use crate::error::Result;
 use faer::{Mat, MatMut};
-use kinecal_kinematics::eval::{
-    effective_joints, fk_batch, joint_error_jacobian_batch, positions_batch,
-};
+use kinecal_kinematics::eval::{fk_batch, positions_batch, EffectiveJoints, JointErrorJacobian};
 use kinecal_kinematics::JacobianKind;
 use rayon::prelude::*;
 use std::cell::RefCell;
@@ -34,6 +32,11 @@ const GRAM_CHUNK: usize = 128;
 const GRAM_TASK_CHUNKS: usize = 4;
 /// Problems up to this many measurements take small chunks, one per task.
 const SMALL: usize = 1024;
+/// Problems up to this many measurements run their tasks on the calling thread: below it, waking the pool's
+/// threads costs more than the second core saves (80 poses × 3 points: 1.0–1.2 ms on two threads, 0.86–0.93 ms on
+/// one, `cargo bench -p kinecal-identify --bench identify -- identify_kr6_31_compliance`). The partition into
+/// tasks, and so the result, is the same either way.
+const SEQUENTIAL: usize = 384;
 
 /// The configuration of each measurement: measurement `k` at configuration `k`, or at `config[k]`.
 #[derive(Clone, Copy)]
@@ -57,7 +60,7 @@ impl Configs<'_> {
 /// Per-thread scratch space of one chunk (reused between calls; every part is written before it is read).
 #[derive(Default)]
 struct Scratch {
-    /// `[J | r]` of the chunk, column-major, leading dimension 3 × the chunk length.
+    /// `[J | r]` of the chunk, row-major (rows of `k + 1` entries, 3 per measurement).
     a: Vec<f64>,
     /// The kernel's Jacobian, row-major `(rows · configurations) × robot columns`.
     jac: Vec<f64>,
@@ -84,9 +87,10 @@ fn with_scratch<T>(f: impl FnOnce(&mut Scratch) -> T) -> T {
     out
 }
 
-/// What a model writes for one measurement: its 3 rows of `[J | r]`.
+/// What a model writes for one measurement: its 3 rows of `[J | r]` (row-major, zero where not written).
 pub(crate) struct RowsOut<'a> {
     a: &'a mut [f64],
+    /// Row length: the columns of `[J | r]`.
     ld: usize,
     row0: usize,
 }
@@ -95,7 +99,14 @@ impl RowsOut<'_> {
     /// Set row `d` (0..3) of column `c` (`c = k` is the residual column).
     #[inline]
     pub fn set(&mut self, d: usize, c: usize, v: f64) {
-        self.a[c * self.ld + self.row0 + d] = v;
+        self.a[(self.row0 + d) * self.ld + c] = v;
+    }
+
+    /// Row `d` (0..3): its `k + 1` entries, the last the residual.
+    #[inline]
+    pub fn row(&mut self, d: usize) -> &mut [f64] {
+        let o = (self.row0 + d) * self.ld;
+        &mut self.a[o..o + self.ld]
     }
 }
 
@@ -151,6 +162,8 @@ impl Chain {
         let prog = self.program(x, &[])?;
         let values = self.robot_values(x)?;
         let active = self.robot.joint_errors_active(values, &[]);
+        // The joint-error layer set up once for every chunk.
+        let layer = EffectiveJoints::for_batches(&self.robot, values)?;
         let per = if frames { 16 } else { 3 };
         let task_len = CHUNK * TASK_CHUNKS;
         let task = |t: usize, rt: &mut [f64]| -> Result<()> {
@@ -165,7 +178,7 @@ impl Chain {
                     let (q, d) = gather(self, configs, k0, k1, s);
                     let q = if active {
                         qe.resize(q.len(), 0.0);
-                        effective_joints(&self.robot, values, q, d, &mut qe)?;
+                        layer.eval_with_directions(q, d, &mut qe)?;
                         &qe[..]
                     } else {
                         q
@@ -220,6 +233,8 @@ impl Chain {
     ) -> Result<()> {
         let prog = self.program(x, robot_cols)?;
         let values = self.robot_values(x)?;
+        // The joint-error layer set up once for every chunk.
+        let layer = JointErrorJacobian::new(&self.robot, values, robot_cols)?;
         let mc = robot_cols.len();
         let rows = kind.rows();
         let k = k_cols;
@@ -230,7 +245,7 @@ impl Chain {
         } else {
             (GRAM_CHUNK, GRAM_CHUNK * GRAM_TASK_CHUNKS)
         };
-        let ld = 3 * chunk;
+        let ld = k + 1;
         let task = |t: usize, rt: &mut [f64]| -> Result<Mat<f64>> {
             let mut g = Mat::<f64>::zeros(k + 1, k + 1);
             with_scratch(|s| -> Result<()> {
@@ -239,7 +254,7 @@ impl Chain {
                 let mut a = std::mem::take(&mut s.a);
                 let mut jac = std::mem::take(&mut s.jac);
                 let mut poses = std::mem::take(&mut s.poses);
-                a.resize(ld * (k + 1), 0.0);
+                a.resize(3 * chunk * ld, 0.0);
                 let mut c0 = 0;
                 while c0 < mt {
                     let (k0, k1) = (k0t + c0, k0t + (c0 + chunk).min(mt));
@@ -248,20 +263,8 @@ impl Chain {
                     let nl = q.len() / self.robot.n_joints().max(1);
                     jac.resize(rows * nl * mc, 0.0);
                     poses.resize(16 * nl, 0.0);
-                    joint_error_jacobian_batch(
-                        &prog,
-                        &self.robot,
-                        values,
-                        robot_cols,
-                        q,
-                        d,
-                        kind,
-                        &mut jac,
-                        Some(&mut poses),
-                    )?;
-                    for col in a.chunks_exact_mut(ld) {
-                        col[..nrows].fill(0.0);
-                    }
+                    layer.eval(&prog, q, d, kind, &mut jac, Some(&mut poses))?;
+                    a[..nrows * ld].fill(0.0);
                     for kk in k0..k1 {
                         let l = s.local[kk - k0];
                         let mut out = RowsOut {
@@ -277,16 +280,18 @@ impl Chain {
                         );
                     }
                     let o = 3 * c0;
-                    rt[o..o + nrows].copy_from_slice(&a[k * ld..k * ld + nrows]);
+                    for (ri, row) in rt[o..o + nrows].iter_mut().zip(a.chunks_exact(ld)) {
+                        *ri = row[k];
+                    }
                     if let Some(w) = row_weights {
                         let wt = &w[3 * k0..3 * k1];
-                        for col in a.chunks_exact_mut(ld) {
-                            for (v, wi) in col[..nrows].iter_mut().zip(wt) {
+                        for (row, wi) in a.chunks_exact_mut(ld).zip(wt) {
+                            for v in row.iter_mut() {
                                 *v *= wi;
                             }
                         }
                     }
-                    super::gram::add_gram(g.as_mut(), &a, nrows, k + 1, ld);
+                    super::gram::add_gram_rows(g.as_mut(), &a[..nrows * ld], nrows, ld);
                     c0 += chunk;
                 }
                 s.a = a;
@@ -296,6 +301,6 @@ impl Chain {
             })?;
             Ok(g)
         };
-        super::gram::sum_of_tasks(r, 3 * task_len, task, gram)
+        super::gram::sum_of_tasks(r, 3 * task_len, r.len() / 3 > SEQUENTIAL, task, gram)
     }
 }

@@ -92,7 +92,7 @@ impl Chain {
             CHUNK_BUFFER.with(|b| *b.borrow_mut() = a);
             Ok(g)
         };
-        sum_of_tasks(r, 3 * task_len, task, gram)
+        sum_of_tasks(r, 3 * task_len, true, task, gram)
     }
 }
 
@@ -108,17 +108,29 @@ pub(crate) fn add_gram(g: MatMut<'_, f64>, a: &[f64], rows: usize, cols: usize, 
     faer::linalg::matmul::matmul(g, Accum::Add, av.transpose(), av, 1.0, Par::Seq);
 }
 
-/// Run `task(t, rows)` on consecutive pieces of `r` of `piece` entries (in parallel when there are several) and
-/// write the sum of the Gram matrices they return into `gram`, in task order (the result does not depend on the
-/// number of threads).
+/// `g += AᵀA` for the chunk matrix `A` (`rows × cols`, row-major in `a`).
+pub(crate) fn add_gram_rows(g: MatMut<'_, f64>, a: &[f64], rows: usize, cols: usize) {
+    let av = faer::MatRef::from_row_major_slice(a, rows, cols);
+    faer::linalg::matmul::matmul(g, Accum::Add, av.transpose(), av, 1.0, Par::Seq);
+}
+
+/// Run `task(t, rows)` on consecutive pieces of `r` of `piece` entries (in parallel when there are several and
+/// `parallel`) and write the sum of the Gram matrices they return into `gram`, in task order (the result does not
+/// depend on the number of threads).
 pub(crate) fn sum_of_tasks(
     r: &mut [f64],
     piece: usize,
+    parallel: bool,
     task: impl Fn(usize, &mut [f64]) -> Result<Mat<f64>> + Sync,
     mut gram: MatMut<'_, f64>,
 ) -> Result<()> {
     let parts: Vec<Result<Mat<f64>>> = if r.len() <= piece {
         vec![task(0, r)]
+    } else if !parallel {
+        r.chunks_mut(piece)
+            .enumerate()
+            .map(|(t, rt)| task(t, rt))
+            .collect()
     } else {
         r.par_chunks_mut(piece)
             .enumerate()

@@ -238,6 +238,9 @@ impl Model for PointsModel {
         let split = chain.split_free(free);
         let (mc, k) = (split.robot.len(), free.len());
         let (point, measured) = (&self.point, &self.measured);
+        // The robot columns are the first `mc` of `free` (the usual order): each row is written whole, column by
+        // column from the kernel's rows (contiguous, vectorised), else entry by entry.
+        let prefix = split.robot_at.iter().enumerate().all(|(i, &c)| i == c);
         // The end frame's pose Jacobian once per configuration (a run of measurements at one pose), each point's
         // rows from it as in `jacobian`.
         chain.chunked_normal_equations(
@@ -252,15 +255,31 @@ impl Model for PointsModel {
                 let d: [f64; 3] = std::array::from_fn(|i| {
                     f[4 * i] * o[0] + f[4 * i + 1] * o[1] + f[4 * i + 2] * o[2]
                 });
-                for (col, &at) in split.robot_at.iter().enumerate() {
-                    let w = [blk[3 * mc + col], blk[4 * mc + col], blk[5 * mc + col]];
-                    let cross = [
-                        w[1] * d[2] - w[2] * d[1],
-                        w[2] * d[0] - w[0] * d[2],
-                        w[0] * d[1] - w[1] * d[0],
-                    ];
+                if prefix {
+                    // Row i: the position row plus (ω × d)ᵢ = ω_{i+1} d_{i+2} − ω_{i+2} d_{i+1}.
                     for i in 0..3 {
-                        out.set(i, at, blk[i * mc + col] + cross[i]);
+                        let (i1, i2) = ((i + 1) % 3, (i + 2) % 3);
+                        let (p, w1, w2) = (
+                            &blk[i * mc..(i + 1) * mc],
+                            &blk[(3 + i1) * mc..(4 + i1) * mc],
+                            &blk[(3 + i2) * mc..(4 + i2) * mc],
+                        );
+                        let row = &mut out.row(i)[..mc];
+                        for (((o, &pv), &a), &b) in row.iter_mut().zip(p).zip(w1).zip(w2) {
+                            *o = pv + (a * d[i2] - b * d[i1]);
+                        }
+                    }
+                } else {
+                    for (col, &at) in split.robot_at.iter().enumerate() {
+                        let w = [blk[3 * mc + col], blk[4 * mc + col], blk[5 * mc + col]];
+                        let cross = [
+                            w[1] * d[2] - w[2] * d[1],
+                            w[2] * d[0] - w[0] * d[2],
+                            w[0] * d[1] - w[1] * d[0],
+                        ];
+                        for i in 0..3 {
+                            out.set(i, at, blk[i * mc + col] + cross[i]);
+                        }
                     }
                 }
                 for &(q, at) in &split.extra {

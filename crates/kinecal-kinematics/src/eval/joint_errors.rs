@@ -93,6 +93,7 @@ pub fn effective_joints(
 /// directions, set up once (the terms, the gravity pass and its per-element constants) and evaluated as often as
 /// needed: [`effective_joints`] for a solver that iterates on the joints (the inverse kinematics through the layer).
 pub struct EffectiveJoints<'a> {
+    robot: &'a Robot,
     nj: usize,
     n: usize,
     active: bool,
@@ -114,6 +115,26 @@ impl<'a> EffectiveJoints<'a> {
         directions: Option<&'a [f64]>,
     ) -> Result<EffectiveJoints<'a>> {
         let terms = Terms::new(robot, values, &[], n, directions)?;
+        Self::with_terms(robot, values, n, terms)
+    }
+
+    /// The layer of `robot` at `values` for batches that bring their own approach directions
+    /// ([`EffectiveJoints::eval_with_directions`]; [`EffectiveJoints::eval`] and [`EffectiveJoints::eval_rows`]
+    /// refuse every row of it).
+    ///
+    /// # Errors
+    /// As [`effective_joints`], except the direction checks (done per batch).
+    pub fn for_batches(robot: &'a Robot, values: &'a [f64]) -> Result<EffectiveJoints<'a>> {
+        let terms = Terms::of(robot, values)?;
+        Self::with_terms(robot, values, 0, terms)
+    }
+
+    fn with_terms(
+        robot: &'a Robot,
+        values: &'a [f64],
+        n: usize,
+        terms: Option<Terms<'a>>,
+    ) -> Result<EffectiveJoints<'a>> {
         let active = robot.joint_errors_active(values, &[]);
         let compliance = if active && robot.compliance_active(values, &[]) {
             GravityPass::model(robot, values)?;
@@ -129,6 +150,7 @@ impl<'a> EffectiveJoints<'a> {
             None
         };
         Ok(EffectiveJoints {
+            robot,
             nj: robot.n_joints(),
             n,
             active,
@@ -176,6 +198,46 @@ impl<'a> EffectiveJoints<'a> {
                 format!("rows {} to {}", first + 1, first + n),
             ));
         }
+        self.eval_terms(self.terms.as_ref(), first, q, q_eff)
+    }
+
+    /// The effective joints of a batch `q` (`rows × J`) with its own approach `directions` (`rows × J`, −1/0/+1;
+    /// needed when a backlash is non-zero) into `q_eff`: the chunks of a caller that gathers its configurations.
+    ///
+    /// # Errors
+    /// Shape and finiteness errors naming `joints`, `directions` or `q_eff`; missing or bad `directions` as
+    /// [`effective_joints`].
+    pub fn eval_with_directions(
+        &self,
+        q: &[f64],
+        directions: Option<&[f64]>,
+        q_eff: &mut [f64],
+    ) -> Result<()> {
+        let n = check_joints(q, self.nj)?;
+        match &self.terms {
+            Some(t) => {
+                let t = t.with_directions(self.robot, &[], n, directions)?;
+                self.eval_terms(Some(&t), 0, q, q_eff)
+            }
+            None => {
+                if let Some(d) = directions {
+                    super::directions::check_directions("directions", d, n, self.nj, false)?;
+                }
+                self.eval_terms(None, 0, q, q_eff)
+            }
+        }
+    }
+
+    /// The effective joints of `q` (rows `first …`, checked) with the terms `terms` into `q_eff`.
+    fn eval_terms(
+        &self,
+        terms: Option<&Terms<'_>>,
+        first: usize,
+        q: &[f64],
+        q_eff: &mut [f64],
+    ) -> Result<()> {
+        let nj = self.nj;
+        let n = q.len() / nj.max(1);
         check_len("q_eff", q_eff.len(), q.len(), || {
             format!("length {n} × {nj}")
         })?;
@@ -183,7 +245,7 @@ impl<'a> EffectiveJoints<'a> {
         if !self.active {
             return Ok(());
         }
-        if let Some(t) = &self.terms {
+        if let Some(t) = terms {
             let mut delta = [0.0; 16];
             let mut heap = Vec::new();
             let delta: &mut [f64] = if nj <= delta.len() {
@@ -238,8 +300,9 @@ pub fn joint_torques(robot: &Robot, values: &[f64], q: &[f64]) -> Result<Vec<f64
     Ok(out)
 }
 
-/// What the deflection-derivative matrix `D` of one configuration is made of (fixed for a call).
-struct Plan<'a> {
+/// What the deflection-derivative matrix `D` of one configuration is made of (fixed for a robot, its values and
+/// the columns; the approach directions come with each evaluation).
+struct Plan {
     m: usize,
     /// The joints with a row in `D` (an active term), in row order.
     rows: Vec<usize>,
@@ -247,7 +310,6 @@ struct Plan<'a> {
     /// and of its gain (or [`NONE`]).
     comp: Vec<(usize, f64, f64, u32, u32)>,
     pass: Option<GravityPass>,
-    terms: Option<Terms<'a>>,
     /// The term columns (backlash, periodic, gains of joints with terms) with the row of their joint.
     term_cols: Vec<(usize, TermCol, usize)>,
 }
@@ -263,7 +325,7 @@ struct Work<T> {
     delta: Vec<T>,
 }
 
-impl<'a> Plan<'a> {
+impl Plan {
     fn work<T: Lanes>(&self, nj: usize) -> Work<T> {
         let (nr, z) = (self.rows.len(), T::splat(0.0));
         Work {
@@ -277,14 +339,20 @@ impl<'a> Plan<'a> {
     }
 
     /// The effective joints (`w.qe`) and the matrix `D` (`w.d`) of the configurations `i0..i0 + T::N` (readings `q`,
-    /// one value per joint).
+    /// one value per joint; `terms` with the call's directions).
     #[inline(always)]
-    fn deflections<T: Lanes>(&self, i0: usize, q: &[T], w: &mut Work<T>) {
+    fn deflections<T: Lanes>(
+        &self,
+        terms: Option<&Terms<'_>>,
+        i0: usize,
+        q: &[T],
+        w: &mut Work<T>,
+    ) {
         let m = self.m;
         let z = T::splat(0.0);
         w.d.fill(z);
         w.qe.copy_from_slice(q);
-        if let Some(t) = &self.terms {
+        if let Some(t) = terms {
             t.deflections_lanes(i0, q, &mut w.delta);
             for (j, v) in w.qe.iter_mut().enumerate() {
                 *v = w.delta[j].fma(T::splat(1.0 / t.gains[j]), *v);
@@ -400,85 +468,147 @@ pub fn joint_error_jacobian_batch(
     directions: Option<&[f64]>,
     kind: JacobianKind,
     jac: &mut [f64],
-    mut poses: Option<&mut [f64]>,
+    poses: Option<&mut [f64]>,
 ) -> Result<()> {
-    let nj = robot.n_joints();
-    let n = check_joints(q, nj)?;
-    let terms = Terms::new(robot, values, columns, n, directions)?;
-    if !robot.joint_errors_active(values, columns) {
-        return identification_jacobian_batch(program, q, kind, jac, poses);
-    }
-    if program.n_cols != columns.len() || program.n_joints != nj {
-        return Err(invalid(
-            "joint_error_jacobian_batch: the program was not compiled for these columns",
-        ));
-    }
-    let m = columns.len();
-    let rows = kind.rows();
-    check_len("jac", jac.len(), rows * m * n, || {
-        format!("length {rows}·{n} × {m}")
-    })?;
-    if let Some(p) = poses.as_deref() {
-        check_len("poses", p.len(), 16 * n, || format!("length 16 × {n}"))?;
-    }
-    if nj == 0 {
-        return identification_jacobian_batch(program, q, kind, jac, poses);
-    }
-    let plan = plan(robot, values, columns, terms)?;
-    let block = rows * m;
-    let mut ws = Workspace::new(program);
-    program.prime(&mut ws.rec4);
-    program.prime(&mut ws.rec);
-    let mut w4 = plan.work::<V4>(nj);
-    let mut w1 = plan.work::<f64>(nj);
-    let groups = q.chunks_exact(JAC_LANES * nj);
-    let rest = groups.remainder();
-    let mut i = 0;
-    for g in groups {
-        for j in 0..nj {
-            ws.q4j[j] = V4::gather(|l| g[l * nj + j]);
-        }
-        plan.deflections(i, &ws.q4j[..nj], &mut w4);
-        let f = program.record_group(&w4.qe, &mut ws.jv4, &mut ws.rec4);
-        let out = &mut jac[i * block..(i + JAC_LANES) * block];
-        match kind {
-            JacobianKind::Position => group_rows::<3>(program, &f, &ws.rec4, &w4.qe, out),
-            JacobianKind::Pose => group_rows::<6>(program, &f, &ws.rec4, &w4.qe, out),
-        }
-        plan.correction(program, &f.t, &ws.rec4, rows, &mut w4);
-        add_group(out, &w4.corr, rows, m);
-        if let Some(p) = poses.as_deref_mut() {
-            for (l, fl) in f.lanes().iter().enumerate() {
-                p[16 * (i + l)..16 * (i + l) + 16].copy_from_slice(&fl.to_matrix_row_major());
-            }
-        }
-        i += JAC_LANES;
-    }
-    for qi in rest.chunks_exact(nj) {
-        plan.deflections(i, qi, &mut w1);
-        let f = program.run::<f64, true>(&w1.qe, &mut ws.rec);
-        let out = &mut jac[i * block..(i + 1) * block];
-        let qe = &w1.qe;
-        program.columns(&f, &ws.rec, |j| qe[j], kind, |r, c, v| out[r * m + c] = v);
-        plan.correction(program, &f.t, &ws.rec, rows, &mut w1);
-        for (o, c) in out.iter_mut().zip(&w1.corr) {
-            *o += c;
-        }
-        if let Some(p) = poses.as_deref_mut() {
-            p[16 * i..16 * i + 16].copy_from_slice(&f.to_matrix_row_major());
-        }
-        i += 1;
-    }
-    Ok(())
+    check_joints(q, robot.n_joints())?;
+    JointErrorJacobian::new(robot, values, columns)?.eval(program, q, directions, kind, jac, poses)
 }
 
-/// The plan of one [`joint_error_jacobian_batch`] call: which joints have a row in `D`, and what fills it.
-fn plan<'a>(
+/// [`joint_error_jacobian_batch`] set up once for a robot, its parameter values and the columns (the terms, the
+/// gravity pass and its per-element constants, which joints have a row in the deflection derivatives) and
+/// evaluated on as many batches of configurations as needed, each with its own approach directions: the chunks of
+/// a parallel caller share one.
+pub struct JointErrorJacobian<'a> {
+    robot: &'a Robot,
+    columns: &'a [usize],
+    terms: Option<Terms<'a>>,
+    /// `None` when the layer is inactive at `values` for `columns` (the geometric Jacobian is the answer).
+    plan: Option<Plan>,
+}
+
+impl<'a> JointErrorJacobian<'a> {
+    /// The set-up layer of `robot` at `values` for the Jacobian columns `columns` (parameter indices).
+    ///
+    /// # Errors
+    /// As [`effective_joints`] (a zero gain on a joint with terms, a compliant robot without its gravity model).
+    pub fn new(
+        robot: &'a Robot,
+        values: &'a [f64],
+        columns: &'a [usize],
+    ) -> Result<JointErrorJacobian<'a>> {
+        let terms = Terms::of(robot, values)?;
+        let plan = if robot.joint_errors_active(values, columns) && robot.n_joints() > 0 {
+            Some(plan(robot, values, columns, terms.as_ref())?)
+        } else {
+            None
+        };
+        Ok(JointErrorJacobian {
+            robot,
+            columns,
+            terms,
+            plan,
+        })
+    }
+
+    /// The Jacobian and end frames of the configurations `q` (readings, row-major `n × J`) with their approach
+    /// `directions` (`n × J`, −1/0/+1, or `None`), as [`joint_error_jacobian_batch`].
+    ///
+    /// # Errors
+    /// As [`joint_error_jacobian_batch`].
+    pub fn eval(
+        &self,
+        program: &Program,
+        q: &[f64],
+        directions: Option<&[f64]>,
+        kind: JacobianKind,
+        jac: &mut [f64],
+        mut poses: Option<&mut [f64]>,
+    ) -> Result<()> {
+        let robot = self.robot;
+        let nj = robot.n_joints();
+        let n = check_joints(q, nj)?;
+        let terms = match &self.terms {
+            Some(t) => Some(t.with_directions(robot, self.columns, n, directions)?),
+            None => {
+                if let Some(d) = directions {
+                    super::directions::check_directions("directions", d, n, nj, false)?;
+                }
+                None
+            }
+        };
+        let Some(plan) = &self.plan else {
+            return identification_jacobian_batch(program, q, kind, jac, poses);
+        };
+        let columns = self.columns;
+        if program.n_cols != columns.len() || program.n_joints != nj {
+            return Err(invalid(
+                "joint_error_jacobian_batch: the program was not compiled for these columns",
+            ));
+        }
+        let m = columns.len();
+        let rows = kind.rows();
+        check_len("jac", jac.len(), rows * m * n, || {
+            format!("length {rows}·{n} × {m}")
+        })?;
+        if let Some(p) = poses.as_deref() {
+            check_len("poses", p.len(), 16 * n, || format!("length 16 × {n}"))?;
+        }
+        let terms = terms.as_ref();
+        let block = rows * m;
+        let mut ws = Workspace::new(program);
+        program.prime(&mut ws.rec4);
+        program.prime(&mut ws.rec);
+        let mut w4 = plan.work::<V4>(nj);
+        let mut w1 = plan.work::<f64>(nj);
+        let groups = q.chunks_exact(JAC_LANES * nj);
+        let rest = groups.remainder();
+        let mut i = 0;
+        for g in groups {
+            for j in 0..nj {
+                ws.q4j[j] = V4::gather(|l| g[l * nj + j]);
+            }
+            plan.deflections(terms, i, &ws.q4j[..nj], &mut w4);
+            let f = program.record_group(&w4.qe, &mut ws.jv4, &mut ws.rec4);
+            let out = &mut jac[i * block..(i + JAC_LANES) * block];
+            match kind {
+                JacobianKind::Position => group_rows::<3>(program, &f, &ws.rec4, &w4.qe, out),
+                JacobianKind::Pose => group_rows::<6>(program, &f, &ws.rec4, &w4.qe, out),
+            }
+            plan.correction(program, &f.t, &ws.rec4, rows, &mut w4);
+            add_group(out, &w4.corr, rows, m);
+            if let Some(p) = poses.as_deref_mut() {
+                for (l, fl) in f.lanes().iter().enumerate() {
+                    p[16 * (i + l)..16 * (i + l) + 16].copy_from_slice(&fl.to_matrix_row_major());
+                }
+            }
+            i += JAC_LANES;
+        }
+        for qi in rest.chunks_exact(nj) {
+            plan.deflections(terms, i, qi, &mut w1);
+            let f = program.run::<f64, true>(&w1.qe, &mut ws.rec);
+            let out = &mut jac[i * block..(i + 1) * block];
+            let qe = &w1.qe;
+            program.columns(&f, &ws.rec, |j| qe[j], kind, |r, c, v| out[r * m + c] = v);
+            plan.correction(program, &f.t, &ws.rec, rows, &mut w1);
+            for (o, c) in out.iter_mut().zip(&w1.corr) {
+                *o += c;
+            }
+            if let Some(p) = poses.as_deref_mut() {
+                p[16 * i..16 * i + 16].copy_from_slice(&f.to_matrix_row_major());
+            }
+            i += 1;
+        }
+        Ok(())
+    }
+}
+
+/// The plan of a [`JointErrorJacobian`]: which joints have a row in `D`, and what fills it.
+fn plan(
     robot: &Robot,
     values: &[f64],
     columns: &[usize],
-    terms: Option<Terms<'a>>,
-) -> Result<Plan<'a>> {
+    terms: Option<&Terms<'_>>,
+) -> Result<Plan> {
     let nj = robot.n_joints();
     let col_of = |p: usize| {
         columns
@@ -526,7 +656,7 @@ fn plan<'a>(
         None
     };
     let mut term_cols = Vec::new();
-    if let Some(t) = &terms {
+    if let Some(t) = terms {
         let active = |p: usize| values[p] != 0.0 || columns.contains(&p);
         for j in 0..nj {
             let on = t.t.backlash[j].is_some_and(active)
@@ -552,7 +682,6 @@ fn plan<'a>(
         rows,
         comp,
         pass,
-        terms,
         term_cols,
     })
 }

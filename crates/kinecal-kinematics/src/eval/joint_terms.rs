@@ -48,29 +48,27 @@ impl<'a> Terms<'a> {
         n: usize,
         directions: Option<&'a [f64]>,
     ) -> Result<Option<Terms<'a>>> {
-        let nj = robot.n_joints();
-        if let Some(d) = directions {
-            check_directions("directions", d, n, nj, false)?;
+        match Terms::of(robot, values)? {
+            Some(t) => t.with_directions(robot, columns, n, directions).map(Some),
+            None => {
+                if let Some(d) = directions {
+                    check_directions("directions", d, n, robot.n_joints(), false)?;
+                }
+                Ok(None)
+            }
         }
+    }
+
+    /// The terms of `robot` without directions (set per call with [`Terms::with_directions`]), or `None` when the
+    /// robot has none.
+    ///
+    /// # Errors
+    /// [`KinematicsError::InvalidField`](crate::KinematicsError) naming `jN.gain` (zero on a joint with terms).
+    pub fn of(robot: &'a Robot, values: &'a [f64]) -> Result<Option<Terms<'a>>> {
+        let nj = robot.n_joints();
         let Some(t) = robot.joint_terms() else {
             return Ok(None);
         };
-        if directions.is_none() && robot.needs_directions(values, columns) {
-            let names: Vec<&str> = t
-                .backlash
-                .iter()
-                .flatten()
-                .map(|&p| robot.parameters()[p].name.as_str())
-                .collect();
-            return Err(invalid_field(
-                "directions",
-                format!(
-                    "the model has backlash ({}) that is non-zero or identified: give the approach direction of \
-                     every joint (`directions`, n × J of -1/0/+1, e.g. from the measurement order within each set)",
-                    names.join(", ")
-                ),
-            ));
-        }
         let mut gains = vec![1.0; nj];
         for (j, g) in gains.iter_mut().enumerate() {
             let has = t.backlash[j].is_some() || !t.harmonics[j].is_empty();
@@ -91,9 +89,51 @@ impl<'a> Terms<'a> {
         Ok(Some(Terms {
             t,
             values,
-            directions,
+            directions: None,
             gains,
         }))
+    }
+
+    /// These terms for `n` configurations with `directions` (`n × J`, −1/0/+1, checked), required when some
+    /// backlash is non-zero or in `columns`.
+    ///
+    /// # Errors
+    /// As [`Terms::new`] for the directions.
+    pub fn with_directions(
+        &self,
+        robot: &Robot,
+        columns: &[usize],
+        n: usize,
+        directions: Option<&'a [f64]>,
+    ) -> Result<Terms<'a>> {
+        match directions {
+            Some(d) => check_directions("directions", d, n, robot.n_joints(), false)?,
+            None if robot.needs_directions(self.values, columns) => {
+                let names: Vec<&str> = self
+                    .t
+                    .backlash
+                    .iter()
+                    .flatten()
+                    .map(|&p| robot.parameters()[p].name.as_str())
+                    .collect();
+                return Err(invalid_field(
+                    "directions",
+                    format!(
+                        "the model has backlash ({}) that is non-zero or identified: give the approach direction \
+                         of every joint (`directions`, n × J of -1/0/+1, e.g. from the measurement order within \
+                         each set)",
+                        names.join(", ")
+                    ),
+                ));
+            }
+            None => {}
+        }
+        Ok(Terms {
+            t: self.t,
+            values: self.values,
+            directions,
+            gains: self.gains.clone(),
+        })
     }
 
     /// The deflections δθ (rad or m) of every joint at configuration `i` (`qi` its readings) into `out` (length J).

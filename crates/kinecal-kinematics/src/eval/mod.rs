@@ -41,6 +41,7 @@ pub use directions::{
 pub use frame::{rotation_error, Frame, FrameT};
 pub use joint_errors::{
     effective_joints, joint_error_jacobian_batch, joint_torques, EffectiveJoints,
+    JointErrorJacobian,
 };
 pub use joints::{check_joint_values, check_joints, MAX_JOINT_VALUE};
 pub use lane::{Lane, JAC_LANES, LANES};
