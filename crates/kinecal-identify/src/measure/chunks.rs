@@ -214,8 +214,9 @@ impl Chain {
 
     /// Fused normal equations of a model with 3 rows per measurement whose rows come from the joint-error
     /// Jacobian of kind `kind` of the robot columns `robot_cols` (robot parameter indices): `row(k, jac, pose,
-    /// out)` writes measurement `k`'s 3 rows of `[J | r]` (the non-zeros of its `k_cols + 1` columns, the last the
-    /// residual; the rest are zero) from its configuration's Jacobian rows (`kind.rows() × robot_cols.len()`,
+    /// out)` writes measurement `k`'s 3 rows of `[J | r]` (every robot column and the residual, the last column,
+    /// and the non-zeros of the other `k_cols − robot_cols.len()` columns; the rest are zero) from its
+    /// configuration's Jacobian rows (`kind.rows() × robot_cols.len()`,
     /// row-major) and end frame (row-major 4 × 4). Rows are weighted by `row_weights`, the residuals written to `r`
     /// and `[WJ | Wr]ᵀ[WJ | Wr]` to `gram`.
     #[allow(clippy::too_many_arguments)]
@@ -264,7 +265,10 @@ impl Chain {
                     jac.resize(rows * nl * mc, 0.0);
                     poses.resize(16 * nl, 0.0);
                     layer.eval(&prog, q, d, kind, &mut jac, Some(&mut poses))?;
-                    a[..nrows * ld].fill(0.0);
+                    if k > mc {
+                        // Model columns beyond the robot's: written only where non-zero.
+                        a[..nrows * ld].fill(0.0);
+                    }
                     for kk in k0..k1 {
                         let l = s.local[kk - k0];
                         let mut out = RowsOut {
