@@ -38,6 +38,7 @@ mod batch;
 mod chain;
 mod closed_form;
 mod compensate;
+mod compliance;
 mod error;
 mod joint_errors;
 mod numerical;

@@ -10,6 +10,7 @@ mod workspace;
 
 use super::chain::JointMap;
 use super::closed_form::{ClosedForm, ClosedFormOptions, Turns};
+use super::compliance::ComplianceLayer;
 use super::error::{IkError, IkResult};
 use super::joint_errors::effective;
 use super::numerical::{Numerical, NumericalOptions};
@@ -121,6 +122,7 @@ impl IkSolver {
             (
                 Numerical::from_program(numerical.program().clone(), wide, periods)?,
                 Some(Box::new(Layer {
+                    fast: ComplianceLayer::new(robot, &values),
                     robot: robot.clone(),
                     values,
                     maps,
@@ -365,8 +367,19 @@ impl IkSolver {
                 })?;
                 let mut eff = std::mem::take(&mut ws.eff_seeds);
                 eff.resize(seeds.len(), 0.0);
-                let dirs = direction_rows(&ws.directions, &mut ws.dir_rows, seeds.len() / nj);
-                let r = effective(&layer.robot, &layer.values, seeds, dirs, &mut eff);
+                let r = match &layer.fast {
+                    Some(fast) => {
+                        for (q, e) in seeds.chunks_exact(nj).zip(eff.chunks_exact_mut(nj)) {
+                            fast.effective(q, e);
+                        }
+                        Ok(())
+                    }
+                    None => {
+                        let dirs =
+                            direction_rows(&ws.directions, &mut ws.dir_rows, seeds.len() / nj);
+                        effective(&layer.robot, &layer.values, seeds, dirs, &mut eff)
+                    }
+                };
                 ws.eff_seeds = eff;
                 r?;
                 &ws.eff_seeds[..]

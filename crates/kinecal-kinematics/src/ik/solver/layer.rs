@@ -3,8 +3,10 @@
 
 use super::workspace::direction_rows;
 use super::{IkOptions, IkSolver, SolverWorkspace};
+use crate::eval::check_joint_values;
 use crate::ik::chain::{JointMap, LIMIT_SLACK};
 use crate::ik::closed_form::{push_combinations, Turns};
+use crate::ik::compliance::ComplianceLayer;
 use crate::ik::error::{IkError, IkResult};
 use crate::ik::joint_errors::{invert_into, Inversion};
 use crate::ik::numerical::Mode;
@@ -15,6 +17,8 @@ use crate::robot::Robot;
 /// the robot's own limits (the geometric solvers get them widened by [`LAYER_MARGIN`]).
 #[derive(Clone, Debug)]
 pub(super) struct Layer {
+    /// The layer compiled for one configuration at a time (compliance alone, the usual case), `None` otherwise.
+    pub(super) fast: Option<ComplianceLayer>,
     pub(super) robot: Robot,
     pub(super) values: Vec<f64>,
     pub(super) maps: Vec<JointMap>,
@@ -88,16 +92,38 @@ impl IkSolver {
             },
         );
         let mut le = std::mem::take(&mut ws.le);
-        let dirs = direction_rows(&ws.directions, &mut ws.dir_rows, m);
-        let inv = invert_into(
-            &layer.robot,
-            &layer.values,
-            ws.geo.joints(),
-            dirs,
-            &mut ws.lq,
-            &mut le,
-            &mut ws.rep,
-        );
+        let inv = match &layer.fast {
+            // Compliance alone: no direction-dependent term, one configuration at a time (Newton).
+            Some(fast) => {
+                le.resize(m * nj, 0.0);
+                check_joint_values("q_eff", ws.geo.joints(), |k| {
+                    format!("row {}, joint {}", k / nj + 1, k % nj + 1)
+                })
+                .map(|()| {
+                    for (i, rep) in ws.rep.iter_mut().enumerate() {
+                        let rows = i * nj..(i + 1) * nj;
+                        *rep = fast.invert(
+                            &ws.geo.joints()[rows.clone()],
+                            &mut ws.lq[rows.clone()],
+                            &mut le[rows],
+                        );
+                    }
+                })
+                .map_err(Into::into)
+            }
+            None => {
+                let dirs = direction_rows(&ws.directions, &mut ws.dir_rows, m);
+                invert_into(
+                    &layer.robot,
+                    &layer.values,
+                    ws.geo.joints(),
+                    dirs,
+                    &mut ws.lq,
+                    &mut le,
+                    &mut ws.rep,
+                )
+            }
+        };
         ws.le = le;
         inv?;
         let reference = opts.closed_form.reference.unwrap_or([0.0; 6]);

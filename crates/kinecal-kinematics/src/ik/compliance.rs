@@ -1,0 +1,687 @@
+//! The joint-compliance layer of a robot compiled once for the inverse kinematics: the effective joint values
+//! `q_eff = q + cⱼ/gainⱼ · τⱼ(q)` of one configuration with their joint Jacobian `∂q_eff/∂q`, and the readings of
+//! a given `q_eff` by Newton's method.
+//!
+//! The formulas are those of the layer's static gravity pass ([`crate::eval::effective_joints`]; Icli 2020,
+//! eq. 3.37 and 3.51–3.56): `τⱼ = zⱼ · (Dⱼ × a)` with `a = −g`, `Dⱼ = Σₖ mₖ (cₖ − oⱼ)` over the masses joint j moves,
+//! world frame, the same operations in the same order, so the effective values agree with it to rounding. The
+//! joint derivatives are the closed forms of that pass for a joint's own element (Craig 2005's static
+//! Newton–Euler recursion, differentiated): turning joint k upstream of joint j turns j's whole subtree rigidly,
+//! which equals turning gravity the other way, `∂τⱼ/∂θₖ = −(wₖ × a) · (zⱼ × Dⱼ)`; joint k at or after joint j moves
+//! the masses after k only, `∂τⱼ/∂θₖ = zⱼ · ((wₖ × Dₖ) × a)` (a prismatic k: `zⱼ · ((Mₖ wₖ) × a)`, Mₖ the mass it
+//! moves), wₖ its axis; `∂θₖ/∂qₖ = gainₖ`.
+//!
+//! Why a second evaluator next to the general one: the inverse kinematics inverts the layer one configuration at
+//! a time. Set up once per solver (no allocation per pose) and scalar, an evaluation is a fraction of the general
+//! layer's per-call cost, and Newton's step with the analytic `∂q_eff/∂q` needs three evaluations where the
+//! fixed-point iteration of [`invert_joint_errors`](super::invert_joint_errors) needs five or six. It applies to
+//! the compliance terms alone (no backlash or periodic terms active) and up to [`MAX_JOINTS`] joints; the solver
+//! uses the general layer otherwise.
+
+use super::joint_errors::{Inversion, INVERSION_TOLERANCE, MAX_INVERSION_ITERATIONS};
+use crate::eval::Lane;
+use crate::robot::{Motion, Robot, Source};
+use nalgebra::{SMatrix, SVector};
+
+/// Most joints of the compiled layer (its scratch lives on the stack).
+pub(crate) const MAX_JOINTS: usize = 8;
+
+type V3 = [f64; 3];
+
+#[inline(always)]
+fn cross(a: V3, b: V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[inline(always)]
+fn dot(a: V3, b: V3) -> f64 {
+    a[0].fma(b[0], a[1].fma(b[1], a[2] * b[2]))
+}
+
+/// What one element before the tool does.
+#[derive(Clone, Copy, Debug)]
+enum Step {
+    /// A constant rotation (cos, sin).
+    Rot(f64, f64),
+    /// A constant translation.
+    Trans(f64),
+    /// A joint: value `gain · q[joint] + offset`, a rotation or a translation.
+    Joint {
+        joint: usize,
+        gain: f64,
+        offset: f64,
+        rot: bool,
+    },
+    /// A constant zero that carries masses.
+    Identity,
+}
+
+/// One element of the pass, with the masses attached after it (`masses[attach.0..attach.1]`).
+#[derive(Clone, Copy, Debug)]
+struct El {
+    step: Step,
+    axis: u8,
+    attach: (u32, u32),
+}
+
+/// Per joint: the mass moved by its element (inclusive), kg, its gain, whether it rotates, and its position in
+/// the element order (upstream test).
+#[derive(Clone, Copy, Debug)]
+struct JointEl {
+    order: usize,
+    mass_after: f64,
+    gain: f64,
+    rot: bool,
+}
+
+/// The compliance layer of one robot at fixed parameter values (see the module docs).
+#[derive(Clone, Debug)]
+pub(crate) struct ComplianceLayer {
+    nj: usize,
+    els: Vec<El>,
+    masses: Vec<(f64, V3)>,
+    /// Upward acceleration `a = −g` (world frame).
+    acc: V3,
+    joints: Vec<JointEl>,
+    /// The compliant joints and their `cⱼ / gainⱼ`.
+    comp: Vec<(usize, f64)>,
+}
+
+/// One configuration's pass: per joint its axis w, origin o and the first mass moment before its masses (world
+/// frame), and the whole first moment.
+struct Record {
+    rec: [[f64; 9]; MAX_JOINTS],
+    m1: V3,
+}
+
+impl ComplianceLayer {
+    /// The layer of `robot` at `values`, or `None` when this evaluator does not apply (no active compliance, active
+    /// backlash or periodic terms, more than [`MAX_JOINTS`] joints, a joint without exactly one element before the
+    /// tool, a zero gain on a compliant joint): the general layer handles those, and reports their errors.
+    pub(crate) fn new(robot: &Robot, values: &[f64]) -> Option<ComplianceLayer> {
+        let nj = robot.n_joints();
+        let g = robot.gravity()?;
+        let terms_active = robot
+            .joint_terms()
+            .is_some_and(|t| t.indices().any(|p| values.get(p).is_none_or(|v| *v != 0.0)));
+        if nj == 0
+            || nj > MAX_JOINTS
+            || terms_active
+            || values.len() != robot.parameters().len()
+            || !robot.compliance_active(values, &[])
+            || g.compliance.len() != nj
+        {
+            return None;
+        }
+        let elems = robot.elements();
+        let ne = robot.tool_start().min(elems.len());
+        // The masses, attached to the element after which they move: a link's to its last element, the payload to
+        // the last element before the tool (as the general pass).
+        let mut at: Vec<Vec<(f64, V3)>> = vec![Vec::new(); ne];
+        for (l, m) in g.links.iter().enumerate() {
+            if let (Some(m), Some(&end)) = (m, g.link_end.get(l)) {
+                if end > 0 && end <= ne && m.mass != 0.0 {
+                    at[end - 1].push((m.mass, m.com));
+                }
+            }
+        }
+        if let (Some(p), true) = (g.payload, ne > 0) {
+            if p.mass != 0.0 {
+                at[ne - 1].push((p.mass, p.com));
+            }
+        }
+        let total: f64 = at.iter().flatten().map(|m| m.0).sum();
+        let mut els = Vec::with_capacity(ne);
+        let mut masses = Vec::new();
+        let mut joints: Vec<Option<JointEl>> = vec![None; nj];
+        let mut before = 0.0;
+        for (e, el) in elems[..ne].iter().enumerate() {
+            let rot = el.motion == Motion::Rotation;
+            let step = match el.source {
+                Source::Param(p) if values[p] == 0.0 => Step::Identity,
+                Source::Param(p) if rot => {
+                    let (s, c) = values[p].sin_cos();
+                    Step::Rot(c, s)
+                }
+                Source::Param(p) => Step::Trans(values[p]),
+                Source::Joint {
+                    joint,
+                    offset,
+                    gain,
+                } => {
+                    if joint >= nj || joints[joint].is_some() {
+                        return None;
+                    }
+                    joints[joint] = Some(JointEl {
+                        order: e,
+                        mass_after: total - before,
+                        gain: values[gain],
+                        rot,
+                    });
+                    Step::Joint {
+                        joint,
+                        gain: values[gain],
+                        offset: values[offset],
+                        rot,
+                    }
+                }
+            };
+            let a0 = masses.len() as u32;
+            for &m in &at[e] {
+                before += m.0;
+                masses.push(m);
+            }
+            let attach = (a0, masses.len() as u32);
+            if matches!(step, Step::Identity) && attach.0 == attach.1 {
+                continue;
+            }
+            els.push(El {
+                step,
+                axis: el.axis as u8,
+                attach,
+            });
+        }
+        let joints: Vec<JointEl> = joints.into_iter().collect::<Option<_>>()?;
+        let mut comp = Vec::new();
+        for (j, c) in g.compliance.iter().enumerate() {
+            if let Some(&p) = c.as_ref() {
+                let c = *values.get(p)?;
+                if c != 0.0 {
+                    if joints[j].gain == 0.0 || !joints[j].rot {
+                        return None;
+                    }
+                    comp.push((j, c / joints[j].gain));
+                }
+            }
+        }
+        let gv = g.gravity;
+        Some(ComplianceLayer {
+            nj,
+            els,
+            masses,
+            acc: [-gv[0], -gv[1], -gv[2]],
+            joints,
+            comp,
+        })
+    }
+
+    /// The forward pass at readings `q` (one configuration).
+    #[inline]
+    fn pass(&self, q: &[f64]) -> Record {
+        let mut r = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let mut t = [0.0; 3];
+        let mut m1 = [0.0; 3];
+        let mut rec = [[0.0; 9]; MAX_JOINTS];
+        for el in &self.els {
+            let a = el.axis as usize;
+            match el.step {
+                Step::Rot(c, s) => rotate(&mut r, a, c, s),
+                Step::Trans(v) => translate(&r, &mut t, a, v),
+                Step::Joint {
+                    joint,
+                    gain,
+                    offset,
+                    rot,
+                } => {
+                    let v = gain.fma(q[joint], offset);
+                    if rot {
+                        let (s, c) = v.sin_cos();
+                        rotate(&mut r, a, c, s);
+                    } else {
+                        translate(&r, &mut t, a, v);
+                    }
+                    let w = r[a];
+                    rec[joint] = [w[0], w[1], w[2], t[0], t[1], t[2], m1[0], m1[1], m1[2]];
+                }
+                Step::Identity => {}
+            }
+            for &(mass, com) in &self.masses[el.attach.0 as usize..el.attach.1 as usize] {
+                let mut c = t;
+                for (k, col) in r.iter().enumerate() {
+                    let ck = com[k];
+                    c = [
+                        ck.fma(col[0], c[0]),
+                        ck.fma(col[1], c[1]),
+                        ck.fma(col[2], c[2]),
+                    ];
+                }
+                m1 = [
+                    mass.fma(c[0], m1[0]),
+                    mass.fma(c[1], m1[1]),
+                    mass.fma(c[2], m1[2]),
+                ];
+            }
+        }
+        Record { rec, m1 }
+    }
+
+    /// The axis of joint j and the first moment of the masses after its element about its origin.
+    #[inline(always)]
+    fn moment(&self, p: &Record, j: usize) -> (V3, V3) {
+        let r = &p.rec[j];
+        let ma = self.joints[j].mass_after;
+        let w = [r[0], r[1], r[2]];
+        let d = [
+            p.m1[0] - r[6] - ma * r[3],
+            p.m1[1] - r[7] - ma * r[4],
+            p.m1[2] - r[8] - ma * r[5],
+        ];
+        (w, d)
+    }
+
+    /// The effective joint values at the pass `p` of readings `q` into `eff`.
+    #[inline]
+    fn effective_of(&self, p: &Record, q: &[f64], eff: &mut [f64]) {
+        eff.copy_from_slice(q);
+        for &(j, coef) in &self.comp {
+            let (z, d) = self.moment(p, j);
+            eff[j] += coef * dot(z, cross(d, self.acc));
+        }
+    }
+
+    /// The effective joint values of one configuration of readings `q` (length J) into `eff` (length J).
+    pub(crate) fn effective(&self, q: &[f64], eff: &mut [f64]) {
+        let p = self.pass(q);
+        self.effective_of(&p, q, eff);
+    }
+
+    /// `∂q_eff/∂q` (J × J, `out[j][k] = ∂q_eff,j/∂q_k`) at the pass `p`.
+    fn jacobian_of(&self, p: &Record, out: &mut [[f64; MAX_JOINTS]; MAX_JOINTS]) {
+        let nj = self.nj;
+        for (j, row) in out.iter_mut().enumerate().take(nj) {
+            row[..nj].fill(0.0);
+            row[j] = 1.0;
+        }
+        // Per joint k: (w × a) for the joints downstream of k, the derivative vector for the others.
+        let mut up = [[0.0; 3]; MAX_JOINTS];
+        let mut down = [[0.0; 3]; MAX_JOINTS];
+        for (k, je) in self.joints.iter().enumerate() {
+            let (w, d) = self.moment(p, k);
+            up[k] = cross(w, self.acc);
+            down[k] = if je.rot {
+                cross(cross(w, d), self.acc)
+            } else {
+                let ma = je.mass_after;
+                cross([ma * w[0], ma * w[1], ma * w[2]], self.acc)
+            };
+        }
+        for &(j, coef) in &self.comp {
+            let (z, d) = self.moment(p, j);
+            let u = cross(z, d);
+            let oj = self.joints[j].order;
+            for (k, je) in self.joints.iter().enumerate() {
+                let dtau = if je.order < oj {
+                    // upstream (a rotation; a translation upstream moves nothing relative to gravity)
+                    if je.rot {
+                        -dot(up[k], u)
+                    } else {
+                        0.0
+                    }
+                } else {
+                    dot(down[k], z)
+                };
+                out[j][k] += coef * je.gain * dtau;
+            }
+        }
+    }
+
+    /// The effective values of `q` (into `eff`) and their Jacobian `∂q_eff/∂q` (into `jac`, row-major J × J).
+    #[cfg(test)]
+    pub(crate) fn effective_with_jacobian(&self, q: &[f64], eff: &mut [f64], jac: &mut [f64]) {
+        let p = self.pass(q);
+        self.effective_of(&p, q, eff);
+        let mut m = [[0.0; MAX_JOINTS]; MAX_JOINTS];
+        self.jacobian_of(&p, &mut m);
+        let nj = self.nj;
+        for j in 0..nj {
+            jac[j * nj..(j + 1) * nj].copy_from_slice(&m[j][..nj]);
+        }
+    }
+
+    /// The readings `q` of one configuration whose effective values are `q_eff` (lengths J), by Newton's method
+    /// from `q = q_eff`; on return `eff` holds the effective values at `q`. The stopping rule and the report are
+    /// those of [`invert_joint_errors`](super::invert_joint_errors): converged when every joint is within
+    /// [`INVERSION_TOLERANCE`] (or 8 ulps of the value), stopped when the error stops decreasing (NaN included) or
+    /// after [`MAX_INVERSION_ITERATIONS`] evaluations, `q` then holding the last iterate. A singular `∂q_eff/∂q`
+    /// takes the fixed-point step instead.
+    pub(crate) fn invert(&self, q_eff: &[f64], q: &mut [f64], eff: &mut [f64]) -> Inversion {
+        let nj = self.nj;
+        q.copy_from_slice(q_eff);
+        let mut report = Inversion {
+            iterations: 0,
+            residual: f64::INFINITY,
+            joint: 1,
+            converged: false,
+        };
+        let mut jac = [[0.0; MAX_JOINTS]; MAX_JOINTS];
+        let mut r = [0.0; MAX_JOINTS];
+        for it in 1..=MAX_INVERSION_ITERATIONS {
+            let p = self.pass(q);
+            self.effective_of(&p, q, eff);
+            let (mut worst, mut at, mut met) = (0.0f64, 0, true);
+            for j in 0..nj {
+                let d = (eff[j] - q_eff[j]).abs();
+                met &= d <= INVERSION_TOLERANCE.max(8.0 * f64::EPSILON * q_eff[j].abs());
+                // NaN counts as the worst
+                if d > worst || d.is_nan() {
+                    worst = d;
+                    at = j;
+                }
+            }
+            let previous = report.residual;
+            report = Inversion {
+                iterations: it,
+                residual: worst,
+                joint: at + 1,
+                converged: met,
+            };
+            if met || worst >= previous || worst.is_nan() || it == MAX_INVERSION_ITERATIONS {
+                break;
+            }
+            for j in 0..nj {
+                r[j] = eff[j] - q_eff[j];
+            }
+            self.jacobian_of(&p, &mut jac);
+            if !newton_step(nj, &jac, &mut r) {
+                for j in 0..nj {
+                    r[j] = eff[j] - q_eff[j];
+                }
+            }
+            for j in 0..nj {
+                q[j] -= r[j];
+            }
+        }
+        report
+    }
+}
+
+/// Rotate the frame columns `r` about local axis `a` (post-multiplication), as the kernels do.
+#[inline(always)]
+fn rotate(r: &mut [[f64; 3]; 3], a: usize, c: f64, s: f64) {
+    let (u, w) = match a {
+        0 => (1, 2),
+        1 => (2, 0),
+        _ => (0, 1),
+    };
+    let (x, y) = (r[u], r[w]);
+    let ns = -s;
+    r[u] = [
+        c.fma(x[0], s * y[0]),
+        c.fma(x[1], s * y[1]),
+        c.fma(x[2], s * y[2]),
+    ];
+    r[w] = [
+        c.fma(y[0], ns * x[0]),
+        c.fma(y[1], ns * x[1]),
+        c.fma(y[2], ns * x[2]),
+    ];
+}
+
+/// Translate the origin `t` along local axis `a` of the frame columns `r`.
+#[inline(always)]
+fn translate(r: &[[f64; 3]; 3], t: &mut V3, a: usize, v: f64) {
+    let col = r[a];
+    *t = [
+        v.fma(col[0], t[0]),
+        v.fma(col[1], t[1]),
+        v.fma(col[2], t[2]),
+    ];
+}
+
+/// Solve `jac · x = r` in place (J × J, partial-pivoting LU of a fixed-size matrix); false if singular or not finite.
+fn newton_step(
+    nj: usize,
+    jac: &[[f64; MAX_JOINTS]; MAX_JOINTS],
+    r: &mut [f64; MAX_JOINTS],
+) -> bool {
+    macro_rules! fixed {
+        ($($n:literal)*) => {
+            match nj {
+                $(
+                    $n => {
+                        let a = SMatrix::<f64, $n, $n>::from_fn(|i, k| jac[i][k]);
+                        let b = SVector::<f64, $n>::from_fn(|i, _| r[i]);
+                        match a.lu().solve(&b) {
+                            Some(x) if x.iter().all(|v| v.is_finite()) => {
+                                r[..$n].copy_from_slice(x.as_slice());
+                                true
+                            }
+                            _ => false,
+                        }
+                    }
+                )*
+                _ => false,
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::builtin;
+    use crate::eval::effective_joints;
+    use crate::ik::invert_joint_errors;
+    use crate::robot::{GravitySpec, JointTermsSpec, JointType, LinkSpec, Mass, RobotSpec};
+
+    /// The KR6 R700 sixx (masses and 6 kg payload of Icli 2020) with Icli's Table 5.1 geometry and compliances
+    /// times `scale`.
+    fn kr6(scale: f64) -> Robot {
+        let nominal = builtin::load("kuka_kr6_r700_sixx").unwrap();
+        let truth = builtin::load("kuka_kr6_r700_sixx_icli2020").unwrap();
+        let r = nominal.with_values(&truth.values()).unwrap();
+        let mut v = r.values();
+        for (name, c) in [
+            ("j2.c", 2.987),
+            ("j3.c", -3.238),
+            ("j4.c", -8.723),
+            ("j5.c", -25.489),
+            ("j6.c", -28.161),
+        ] {
+            let k = r.parameters().iter().position(|p| p.name == name).unwrap();
+            v[k] = scale * c * 1e-3 * std::f64::consts::PI / 180.0;
+        }
+        r.with_values(&v).unwrap()
+    }
+
+    /// A 5-joint arm with a prismatic third joint, gains ≠ 1, tilted gravity, a payload off the flange axis.
+    fn prismatic_arm() -> Robot {
+        let links = vec![
+            LinkSpec::revolute(0.0, 0.0, 0.4, 0.1),
+            LinkSpec::revolute(0.05, -1.5, 0.0, -0.3),
+            LinkSpec {
+                joint_type: JointType::Prismatic,
+                ..LinkSpec::revolute(0.3, 0.2, 0.1, 0.0)
+            },
+            LinkSpec {
+                gain: -1.3,
+                ..LinkSpec::revolute(0.02, 1.4, 0.25, 0.2)
+            },
+            LinkSpec::revolute(0.0, -1.2, 0.1, 0.0),
+        ];
+        let base = builtin::load("kuka_kr6_r700_sixx").unwrap().to_spec();
+        let r = Robot::new(&RobotSpec {
+            links,
+            base: None,
+            tool: None,
+            ..base
+        })
+        .unwrap();
+        let mut g = GravitySpec::new(5);
+        for (l, m) in [(1, 8.0), (2, 5.0), (3, 3.0), (4, 1.5)] {
+            g.links[l] = Some(Mass {
+                mass: m,
+                com: [0.05 * l as f64, -0.02, 0.1],
+            });
+        }
+        g.gravity = [1.2, -0.7, -9.7];
+        g.payload = Some(Mass {
+            mass: 4.0,
+            com: [0.03, 0.02, 0.12],
+        });
+        g.compliance = vec![Some(2e-4), Some(-3e-4), None, Some(5e-4), Some(-8e-4)];
+        r.with_gravity(&g).unwrap()
+    }
+
+    fn configurations(robot: &Robot, n: usize, seed: u64) -> Vec<f64> {
+        let mut s = seed;
+        let mut next = || {
+            s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = s;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut q = Vec::new();
+        for _ in 0..n {
+            for l in robot.joint_limits() {
+                let (lo, hi) = l.unwrap_or((-0.4, 0.4));
+                q.push(lo + (hi - lo) * next());
+            }
+        }
+        q
+    }
+
+    /// The compiled layer's effective values are the general layer's (same operations: equal to rounding).
+    #[test]
+    fn effective_values_match_the_general_layer() {
+        for robot in [kr6(1.0), kr6(40.0), prismatic_arm()] {
+            let nj = robot.n_joints();
+            let v = robot.values();
+            let layer = ComplianceLayer::new(&robot, &v).unwrap();
+            let q = configurations(&robot, 200, 1);
+            let mut want = vec![0.0; q.len()];
+            effective_joints(&robot, &v, &q, None, &mut want).unwrap();
+            let mut got = vec![0.0; nj];
+            let mut moved = 0.0f64;
+            for (qi, wi) in q.chunks_exact(nj).zip(want.chunks_exact(nj)) {
+                layer.effective(qi, &mut got);
+                for j in 0..nj {
+                    assert!((got[j] - wi[j]).abs() <= 1e-15, "{got:?} vs {wi:?}");
+                    moved = moved.max((wi[j] - qi[j]).abs());
+                }
+            }
+            assert!(moved > 1e-4, "the layer must matter: {moved}");
+        }
+    }
+
+    /// `∂q_eff/∂q` against central differences of the effective values.
+    #[test]
+    fn joint_jacobian_matches_central_differences() {
+        for robot in [kr6(1.0), kr6(40.0), prismatic_arm()] {
+            let nj = robot.n_joints();
+            let layer = ComplianceLayer::new(&robot, &robot.values()).unwrap();
+            let q = configurations(&robot, 50, 2);
+            let (mut eff, mut jac) = (vec![0.0; nj], vec![0.0; nj * nj]);
+            let (mut ep, mut em) = (vec![0.0; nj], vec![0.0; nj]);
+            let h = 1e-5;
+            for qi in q.chunks_exact(nj) {
+                layer.effective_with_jacobian(qi, &mut eff, &mut jac);
+                let mut worst = 0.0f64;
+                let mut scale = 0.0f64;
+                for k in 0..nj {
+                    let mut qp = qi.to_vec();
+                    let mut qm = qi.to_vec();
+                    qp[k] += h;
+                    qm[k] -= h;
+                    layer.effective(&qp, &mut ep);
+                    layer.effective(&qm, &mut em);
+                    for j in 0..nj {
+                        // the layer's part of the derivative (the identity removed)
+                        let fd = (ep[j] - em[j]) / (2.0 * h) - if j == k { 1.0 } else { 0.0 };
+                        let an = jac[j * nj + k] - if j == k { 1.0 } else { 0.0 };
+                        worst = worst.max((fd - an).abs());
+                        scale = scale.max(an.abs());
+                    }
+                }
+                assert!(scale > 0.0);
+                assert!(worst <= 1e-7 * scale, "{worst:e} against {scale:e}");
+            }
+        }
+    }
+
+    /// Newton's inversion reaches the tolerance in a few evaluations and agrees with the fixed-point inversion.
+    #[test]
+    fn newton_inversion_round_trips() {
+        for (robot, most) in [(kr6(1.0), 3), (kr6(40.0), 5), (prismatic_arm(), 5)] {
+            let nj = robot.n_joints();
+            let v = robot.values();
+            let layer = ComplianceLayer::new(&robot, &v).unwrap();
+            let q = configurations(&robot, 200, 3);
+            let mut q_eff = vec![0.0; q.len()];
+            effective_joints(&robot, &v, &q, None, &mut q_eff).unwrap();
+            let mut fixed = vec![0.0; q.len()];
+            let none = Inversion {
+                iterations: 0,
+                residual: 0.0,
+                joint: 1,
+                converged: false,
+            };
+            let mut rep = vec![none; q.len() / nj];
+            invert_joint_errors(&robot, &v, &q_eff, None, &mut fixed, &mut rep).unwrap();
+            let (mut back, mut eff) = (vec![0.0; nj], vec![0.0; nj]);
+            for (i, (ti, qi)) in q_eff.chunks_exact(nj).zip(q.chunks_exact(nj)).enumerate() {
+                let r = layer.invert(ti, &mut back, &mut eff);
+                assert!(r.converged && r.iterations <= most, "{r:?}");
+                assert!(r.residual <= INVERSION_TOLERANCE);
+                let mut again = vec![0.0; nj];
+                layer.effective(&back, &mut again);
+                assert_eq!(again, eff);
+                for j in 0..nj {
+                    assert!((eff[j] - ti[j]).abs() <= INVERSION_TOLERANCE);
+                    assert!((back[j] - qi[j]).abs() <= 1e-12, "{back:?} vs {qi:?}");
+                    assert!((back[j] - fixed[i * nj + j]).abs() <= 1e-12);
+                }
+            }
+        }
+    }
+
+    /// A layer too compliant to invert everywhere is reported, bounded, never looped on.
+    #[test]
+    fn too_compliant_is_reported() {
+        let robot = kr6(1500.0);
+        let nj = 6;
+        let v = robot.values();
+        let layer = ComplianceLayer::new(&robot, &v).unwrap();
+        let q = configurations(&robot, 100, 4);
+        let mut q_eff = vec![0.0; q.len()];
+        effective_joints(&robot, &v, &q, None, &mut q_eff).unwrap();
+        let (mut back, mut eff) = (vec![0.0; nj], vec![0.0; nj]);
+        for ti in q_eff.chunks_exact(nj) {
+            let r = layer.invert(ti, &mut back, &mut eff);
+            assert!(r.iterations <= MAX_INVERSION_ITERATIONS);
+            let worst = eff
+                .iter()
+                .zip(ti)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            if r.converged {
+                assert!(worst <= INVERSION_TOLERANCE, "{r:?}");
+            } else {
+                assert!(r.error().is_some());
+                assert_eq!(r.residual, worst);
+            }
+        }
+    }
+
+    /// Not compiled (the general layer applies) without active compliance or with active backlash/periodic terms.
+    #[test]
+    fn applies_to_compliance_alone() {
+        let geometric = builtin::load("kuka_kr6_r700_sixx").unwrap();
+        assert!(ComplianceLayer::new(&geometric, &geometric.values()).is_none());
+        let robot = kr6(1.0);
+        let mut spec = JointTermsSpec::new(robot.links().len());
+        spec.backlash[2] = Some(1e-4);
+        let terms = robot.with_joint_terms(&spec).unwrap();
+        assert!(ComplianceLayer::new(&terms, &terms.values()).is_none());
+        // zero-valued terms change nothing: the compiled layer applies
+        spec.backlash[2] = Some(0.0);
+        let zero = robot.with_joint_terms(&spec).unwrap();
+        assert!(ComplianceLayer::new(&zero, &zero.values()).is_some());
+    }
+}
