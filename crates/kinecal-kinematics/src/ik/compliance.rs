@@ -21,7 +21,8 @@
 use super::joint_errors::{Inversion, INVERSION_TOLERANCE, MAX_INVERSION_ITERATIONS};
 use crate::eval::Lane;
 use crate::robot::{Motion, Robot, Source};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{Const, DimMin, SMatrix, SVector};
+use wide::f64x4;
 
 /// Most joints of the compiled layer (its scratch lives on the stack).
 pub(crate) const MAX_JOINTS: usize = 8;
@@ -42,39 +43,44 @@ fn dot(a: V3, b: V3) -> f64 {
     a[0].fma(b[0], a[1].fma(b[1], a[2] * b[2]))
 }
 
-/// What one element before the tool does.
-#[derive(Clone, Copy, Debug)]
-enum Step {
-    /// A constant rotation (cos, sin).
-    Rot(f64, f64),
-    /// A constant translation.
-    Trans(f64),
-    /// A joint: value `gain · q[joint] + offset`, a rotation or a translation.
-    Joint {
-        joint: usize,
-        gain: f64,
-        offset: f64,
-        rot: bool,
-    },
-    /// A constant zero that carries masses.
-    Identity,
+/// A rigid transform: rotation columns and origin.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Xf {
+    r: [V3; 3],
+    t: V3,
 }
 
-/// One element of the pass, with the masses attached after it (`masses[attach.0..attach.1]`).
+const IDENTITY: Xf = Xf {
+    r: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+    t: [0.0; 3],
+};
+
+/// A joint's element (value `gain · q[joint] + offset`, see [`JointEl`]): a rotation about or a translation along
+/// local axis `axis`.
 #[derive(Clone, Copy, Debug)]
-struct El {
-    step: Step,
-    axis: u8,
+struct JointStep {
+    joint: usize,
+    rot: bool,
+    axis: usize,
+}
+
+/// One segment of the pass: the constant elements before it fused into one transform (`None`: none), then a joint's
+/// element or nothing, then the masses attached after it (`masses[attach.0..attach.1]`).
+#[derive(Clone, Copy, Debug)]
+struct Seg {
+    pre: Option<Xf>,
+    joint: Option<JointStep>,
     attach: (u32, u32),
 }
 
-/// Per joint: the mass moved by its element (inclusive), kg, its gain, whether it rotates, and its position in
+/// Per joint: the mass moved by its element (inclusive), kg, its gain and offset, whether it rotates, and its position in
 /// the element order (upstream test).
 #[derive(Clone, Copy, Debug)]
 struct JointEl {
     order: usize,
     mass_after: f64,
     gain: f64,
+    offset: f64,
     rot: bool,
 }
 
@@ -82,7 +88,7 @@ struct JointEl {
 #[derive(Clone, Debug)]
 pub(crate) struct ComplianceLayer {
     nj: usize,
-    els: Vec<El>,
+    segs: Vec<Seg>,
     masses: Vec<(f64, V3)>,
     /// Upward acceleration `a = −g` (world frame).
     acc: V3,
@@ -135,55 +141,62 @@ impl ComplianceLayer {
             }
         }
         let total: f64 = at.iter().flatten().map(|m| m.0).sum();
-        let mut els = Vec::with_capacity(ne);
+        let mut segs = Vec::with_capacity(nj + 2);
         let mut masses = Vec::new();
         let mut joints: Vec<Option<JointEl>> = vec![None; nj];
         let mut before = 0.0;
+        // The constant elements since the last segment, fused.
+        let mut pending: Option<Xf> = None;
         for (e, el) in elems[..ne].iter().enumerate() {
             let rot = el.motion == Motion::Rotation;
-            let step = match el.source {
-                Source::Param(p) if values[p] == 0.0 => Step::Identity,
-                Source::Param(p) if rot => {
-                    let (s, c) = values[p].sin_cos();
-                    Step::Rot(c, s)
+            let axis = el.axis as usize;
+            let mut joint = None;
+            match el.source {
+                Source::Param(p) if values[p] == 0.0 => {}
+                Source::Param(p) => {
+                    let x = pending.get_or_insert(IDENTITY);
+                    if rot {
+                        let (s, c) = values[p].sin_cos();
+                        rotate(&mut x.r, axis, c, s);
+                    } else {
+                        translate(&x.r, &mut x.t, axis, values[p]);
+                    }
                 }
-                Source::Param(p) => Step::Trans(values[p]),
                 Source::Joint {
-                    joint,
+                    joint: j,
                     offset,
                     gain,
                 } => {
-                    if joint >= nj || joints[joint].is_some() {
+                    if j >= nj || joints[j].is_some() {
                         return None;
                     }
-                    joints[joint] = Some(JointEl {
+                    joints[j] = Some(JointEl {
                         order: e,
                         mass_after: total - before,
                         gain: values[gain],
-                        rot,
-                    });
-                    Step::Joint {
-                        joint,
-                        gain: values[gain],
                         offset: values[offset],
                         rot,
-                    }
+                    });
+                    joint = Some(JointStep {
+                        joint: j,
+                        rot,
+                        axis,
+                    });
                 }
-            };
+            }
             let a0 = masses.len() as u32;
             for &m in &at[e] {
                 before += m.0;
                 masses.push(m);
             }
             let attach = (a0, masses.len() as u32);
-            if matches!(step, Step::Identity) && attach.0 == attach.1 {
-                continue;
+            if joint.is_some() || attach.0 != attach.1 {
+                segs.push(Seg {
+                    pre: pending.take(),
+                    joint,
+                    attach,
+                });
             }
-            els.push(El {
-                step,
-                axis: el.axis as u8,
-                attach,
-            });
         }
         let joints: Vec<JointEl> = joints.into_iter().collect::<Option<_>>()?;
         let mut comp = Vec::new();
@@ -201,7 +214,7 @@ impl ComplianceLayer {
         let gv = g.gravity;
         Some(ComplianceLayer {
             nj,
-            els,
+            segs,
             masses,
             acc: [-gv[0], -gv[1], -gv[2]],
             joints,
@@ -212,34 +225,43 @@ impl ComplianceLayer {
     /// The forward pass at readings `q` (one configuration).
     #[inline]
     fn pass(&self, q: &[f64]) -> Record {
+        // Every joint's sine and cosine at once, four lanes at a time (the kernels' vector sin/cos, within a few
+        // ulps of the library's): six scalar calls were more than half of the pass.
+        let mut th = [0.0; MAX_JOINTS];
+        for (j, je) in self.joints.iter().enumerate() {
+            th[j] = je.gain.fma(q[j], je.offset);
+        }
+        let mut trig = [(0.0, 0.0); MAX_JOINTS];
+        for (lanes, out) in th
+            .chunks_exact(4)
+            .zip(trig.chunks_exact_mut(4))
+            .take(self.nj.div_ceil(4))
+        {
+            let (s, c) = Lane::sin_cos(f64x4::from([lanes[0], lanes[1], lanes[2], lanes[3]]));
+            for ((o, s), c) in out.iter_mut().zip(s.to_array()).zip(c.to_array()) {
+                *o = (s, c);
+            }
+        }
         let mut r = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         let mut t = [0.0; 3];
         let mut m1 = [0.0; 3];
         let mut rec = [[0.0; 9]; MAX_JOINTS];
-        for el in &self.els {
-            let a = el.axis as usize;
-            match el.step {
-                Step::Rot(c, s) => rotate(&mut r, a, c, s),
-                Step::Trans(v) => translate(&r, &mut t, a, v),
-                Step::Joint {
-                    joint,
-                    gain,
-                    offset,
-                    rot,
-                } => {
-                    let v = gain.fma(q[joint], offset);
-                    if rot {
-                        let (s, c) = v.sin_cos();
-                        rotate(&mut r, a, c, s);
-                    } else {
-                        translate(&r, &mut t, a, v);
-                    }
-                    let w = r[a];
-                    rec[joint] = [w[0], w[1], w[2], t[0], t[1], t[2], m1[0], m1[1], m1[2]];
-                }
-                Step::Identity => {}
+        for seg in &self.segs {
+            if let Some(x) = &seg.pre {
+                compose(&mut r, &mut t, x);
             }
-            for &(mass, com) in &self.masses[el.attach.0 as usize..el.attach.1 as usize] {
+            if let Some(js) = seg.joint {
+                let j = js.joint;
+                if js.rot {
+                    let (s, c) = trig[j];
+                    rotate(&mut r, js.axis, c, s);
+                } else {
+                    translate(&r, &mut t, js.axis, th[j]);
+                }
+                let w = r[js.axis];
+                rec[j] = [w[0], w[1], w[2], t[0], t[1], t[2], m1[0], m1[1], m1[2]];
+            }
+            for &(mass, com) in &self.masses[seg.attach.0 as usize..seg.attach.1 as usize] {
                 let mut c = t;
                 for (k, col) in r.iter().enumerate() {
                     let ck = com[k];
@@ -421,6 +443,22 @@ fn rotate(r: &mut [[f64; 3]; 3], a: usize, c: f64, s: f64) {
     ];
 }
 
+/// Post-multiply the frame (columns `r`, origin `t`) by the transform `x`.
+#[inline(always)]
+fn compose(r: &mut [V3; 3], t: &mut V3, x: &Xf) {
+    let f = *r;
+    let mul = |v: V3| -> V3 {
+        let mut o = [0.0; 3];
+        for (i, oi) in o.iter_mut().enumerate() {
+            *oi = v[0].fma(f[0][i], v[1].fma(f[1][i], v[2] * f[2][i]));
+        }
+        o
+    };
+    let d = mul(x.t);
+    *t = [t[0] + d[0], t[1] + d[1], t[2] + d[2]];
+    *r = [mul(x.r[0]), mul(x.r[1]), mul(x.r[2])];
+}
+
 /// Translate the origin `t` along local axis `a` of the frame columns `r`.
 #[inline(always)]
 fn translate(r: &[[f64; 3]; 3], t: &mut V3, a: usize, v: f64) {
@@ -432,7 +470,11 @@ fn translate(r: &[[f64; 3]; 3], t: &mut V3, a: usize, v: f64) {
     ];
 }
 
-/// Solve `jac · x = r` in place (J × J, partial-pivoting LU of a fixed-size matrix); false if singular or not finite.
+/// Solve `jac · x = r` in place (J × J); false if singular or not finite. `jac = I + E` with E the layer's part,
+/// small for industrial compliances (‖E‖∞ ≈ 6e-3 on the KR6 with Icli's values): then by the Neumann iteration
+/// `x ← r − E x`, stopped at a relative change of 1e-10 (an inexact Newton step whose error is far below the
+/// quadratic term; 3 to 5 products of ~30 multiply-adds, where a 6 × 6 LU took 150–200 ns here); otherwise
+/// (‖E‖∞ ≥ ½) by nalgebra's LU.
 fn newton_step(
     nj: usize,
     jac: &[[f64; MAX_JOINTS]; MAX_JOINTS],
@@ -441,24 +483,46 @@ fn newton_step(
     macro_rules! fixed {
         ($($n:literal)*) => {
             match nj {
-                $(
-                    $n => {
-                        let a = SMatrix::<f64, $n, $n>::from_fn(|i, k| jac[i][k]);
-                        let b = SVector::<f64, $n>::from_fn(|i, _| r[i]);
-                        match a.lu().solve(&b) {
-                            Some(x) if x.iter().all(|v| v.is_finite()) => {
-                                r[..$n].copy_from_slice(x.as_slice());
-                                true
-                            }
-                            _ => false,
-                        }
-                    }
-                )*
+                $($n => solve_fixed::<$n>(jac, r),)*
                 _ => false,
             }
         };
     }
     fixed!(1 2 3 4 5 6 7 8)
+}
+
+/// [`newton_step`] for N joints.
+fn solve_fixed<const N: usize>(
+    jac: &[[f64; MAX_JOINTS]; MAX_JOINTS],
+    r: &mut [f64; MAX_JOINTS],
+) -> bool
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    let e = SMatrix::<f64, N, N>::from_fn(|i, k| if i == k { jac[i][k] - 1.0 } else { jac[i][k] });
+    let b = SVector::<f64, N>::from_fn(|i, _| r[i]);
+    let norm = (0..N).map(|i| e.row(i).abs().sum()).fold(0.0, f64::max);
+    let x = if norm < 0.5 {
+        let mut x = b;
+        for _ in 0..60 {
+            let y = b - e * x;
+            let change = (y - x).amax();
+            x = y;
+            if change <= 1e-10 * x.amax() {
+                break;
+            }
+        }
+        x
+    } else if norm.is_finite() {
+        match (e + SMatrix::<f64, N, N>::identity()).lu().solve(&b) {
+            Some(x) => x,
+            None => return false,
+        }
+    } else {
+        return false;
+    };
+    r[..N].copy_from_slice(x.as_slice());
+    x.iter().all(|v| v.is_finite())
 }
 
 #[cfg(test)]
@@ -639,6 +703,42 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The Newton system against a dense solve: near the identity (the Neumann branch), far from it (LU), singular.
+    #[test]
+    fn newton_step_solves() {
+        for scale in [1e-3, 0.07, 3.0] {
+            let m = nalgebra::Matrix6::<f64>::from_fn(|i, k| {
+                let e = ((i * 7 + k * 3) % 11) as f64 - 5.0;
+                if i == k {
+                    1.0 + scale * e
+                } else {
+                    scale * e
+                }
+            });
+            let mut jac = [[0.0; MAX_JOINTS]; MAX_JOINTS];
+            for i in 0..6 {
+                for k in 0..6 {
+                    jac[i][k] = m[(i, k)];
+                }
+            }
+            let b = nalgebra::Vector6::new(1.0, -2.0, 0.5, 3.0, -1.5, 0.25);
+            let want = m.lu().solve(&b).unwrap();
+            let mut r = [0.0; MAX_JOINTS];
+            r[..6].copy_from_slice(b.as_slice());
+            assert!(newton_step(6, &jac, &mut r));
+            for i in 0..6 {
+                assert!(
+                    (r[i] - want[i]).abs() <= 1e-9 * want.amax(),
+                    "{scale}: {r:?} vs {want}"
+                );
+            }
+        }
+        let mut jac = [[0.0; MAX_JOINTS]; MAX_JOINTS];
+        jac[0][0] = 1.0;
+        let mut r = [1.0; MAX_JOINTS];
+        assert!(!newton_step(2, &jac, &mut r));
     }
 
     /// A layer too compliant to invert everywhere is reported, bounded, never looped on.
