@@ -8,8 +8,9 @@
 //! * `calibrated_kr6/from_seed` — the numerical solver alone from a seed 0.01 rad off the solution;
 //! * `compliant_kr6/closed_all`, `compliant_kr6/closed_near` — the nominal KR6 with the joint compliances c2…c6 of
 //!   Icli 2020 Table 5.1 and the 6 kg payload ([`IkSolver`]: closed form of the geometry, then the joint-error
-//!   layer inverted and every solution checked by the full FK); `compliant_kr6/calibrated_near` — the calibrated
-//!   KR6 with those compliances (seeded numerical, then the layer).
+//!   layer inverted and every solution checked by the full FK); `compliant_kr6/calibrated_near`,
+//!   `compliant_kr6/calibrated_all` — the calibrated KR6 with those compliances (seeded numerical, then the layer;
+//!   the nearest solution, every branch).
 //!
 //! Tolerances 1e-10 m / 1e-10 rad. Throughput is poses per second; time per pose = 1 / throughput.
 //! `cargo bench -p kinecal-kinematics --bench ik`
@@ -184,19 +185,17 @@ fn compliant_kr6(c: &mut Criterion) {
         assert!(solver.joint_errors());
         let mut ws = solver.workspace();
         let mut sols = Solutions::new(6);
-        if label == "closed" {
-            g.bench_function("closed_all", |b| {
-                b.iter(|| {
-                    let mut n = 0;
-                    for ti in &t {
-                        n += solver
-                            .solve(black_box(ti), &opts, &mut ws, &mut sols)
-                            .unwrap_or(0);
-                    }
-                    n
-                })
-            });
-        }
+        g.bench_function(format!("{label}_all"), |b| {
+            b.iter(|| {
+                let mut n = 0;
+                for ti in &t {
+                    n += solver
+                        .solve(black_box(ti), &opts, &mut ws, &mut sols)
+                        .unwrap_or(0);
+                }
+                n
+            })
+        });
         g.bench_function(format!("{label}_near"), |b| {
             b.iter(|| {
                 let mut ok = 0;

@@ -12,8 +12,9 @@
 //!   form of the model's nominal values (a calibrated robot) or by given configurations.
 //!   A robot with active joint errors (compliance under gravity, with its payload) is solved through its
 //!   joint-error layer: the geometry for the effective joint values, then the readings by inverting the layer
-//!   ([`invert_joint_errors`]), each solution checked by the full forward kinematics and by the limits of the
-//!   readings. [`ClosedForm`] and [`Numerical`] alone solve the geometry.
+//!   (compliance alone: by Newton's method on the layer compiled once per solver, `compliance.rs`; with backlash
+//!   or periodic terms: [`invert_joint_errors`]), each solution checked by the full forward kinematics and by the
+//!   limits of the readings. [`ClosedForm`] and [`Numerical`] alone solve the geometry.
 //! * [`compensate()`] — desired TCP poses → joints on the calibrated model → the targets to send to a controller
 //!   that only knows the nominal model (Geuens et al. 1997's "fake targets"), with per-target displacement.
 //! * [`probe_configurations`] — joint configurations that put the TCP on a point with many tool orientations,

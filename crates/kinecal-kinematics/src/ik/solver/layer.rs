@@ -1,5 +1,7 @@
 //! An [`IkSolver`] through the joint-error layer of its robot (compliance under gravity, ...): the geometry is solved
-//! for the effective joint values, and the layer inverted for the readings.
+//! for the effective joint values, and the layer inverted for the readings (Newton's method on the compiled
+//! compliance layer when the robot's only joint errors are compliances, the general fixed-point inversion
+//! otherwise).
 
 use super::workspace::direction_rows;
 use super::{IkOptions, IkSolver, SolverWorkspace};
