@@ -97,11 +97,20 @@ pub(crate) struct ComplianceLayer {
     comp: Vec<(usize, f64)>,
 }
 
-/// One configuration's pass: per joint its axis w, origin o and the first mass moment before its masses (world
-/// frame), and the whole first moment.
+/// One configuration's pass: per joint its axis w and the first moment D of the masses after its element about its
+/// origin (world frame).
 struct Record {
-    rec: [[f64; 9]; MAX_JOINTS],
-    m1: V3,
+    w: [V3; MAX_JOINTS],
+    d: [V3; MAX_JOINTS],
+}
+
+impl Record {
+    fn new() -> Record {
+        Record {
+            w: [[0.0; 3]; MAX_JOINTS],
+            d: [[0.0; 3]; MAX_JOINTS],
+        }
+    }
 }
 
 impl ComplianceLayer {
@@ -222,9 +231,9 @@ impl ComplianceLayer {
         })
     }
 
-    /// The forward pass at readings `q` (one configuration).
+    /// The forward pass at readings `q` (one configuration) into `p`.
     #[inline]
-    fn pass(&self, q: &[f64]) -> Record {
+    fn pass(&self, q: &[f64], p: &mut Record) {
         // Every joint's sine and cosine at once, four lanes at a time (the kernels' vector sin/cos, within a few
         // ulps of the library's): six scalar calls were more than half of the pass.
         let mut th = [0.0; MAX_JOINTS];
@@ -278,21 +287,16 @@ impl ComplianceLayer {
                 ];
             }
         }
-        Record { rec, m1 }
-    }
-
-    /// The axis of joint j and the first moment of the masses after its element about its origin.
-    #[inline(always)]
-    fn moment(&self, p: &Record, j: usize) -> (V3, V3) {
-        let r = &p.rec[j];
-        let ma = self.joints[j].mass_after;
-        let w = [r[0], r[1], r[2]];
-        let d = [
-            p.m1[0] - r[6] - ma * r[3],
-            p.m1[1] - r[7] - ma * r[4],
-            p.m1[2] - r[8] - ma * r[5],
-        ];
-        (w, d)
+        // The first moment after each joint's element about its origin, `S − S_before − M_after · o`.
+        for (j, je) in self.joints.iter().enumerate() {
+            let (r, ma) = (&rec[j], je.mass_after);
+            p.w[j] = [r[0], r[1], r[2]];
+            p.d[j] = [
+                m1[0] - r[6] - ma * r[3],
+                m1[1] - r[7] - ma * r[4],
+                m1[2] - r[8] - ma * r[5],
+            ];
+        }
     }
 
     /// The effective joint values at the pass `p` of readings `q` into `eff`.
@@ -300,14 +304,14 @@ impl ComplianceLayer {
     fn effective_of(&self, p: &Record, q: &[f64], eff: &mut [f64]) {
         eff.copy_from_slice(q);
         for &(j, coef) in &self.comp {
-            let (z, d) = self.moment(p, j);
-            eff[j] += coef * dot(z, cross(d, self.acc));
+            eff[j] += coef * dot(p.w[j], cross(p.d[j], self.acc));
         }
     }
 
     /// The effective joint values of one configuration of readings `q` (length J) into `eff` (length J).
     pub(crate) fn effective(&self, q: &[f64], eff: &mut [f64]) {
-        let p = self.pass(q);
+        let mut p = Record::new();
+        self.pass(q, &mut p);
         self.effective_of(&p, q, eff);
     }
 
@@ -322,31 +326,30 @@ impl ComplianceLayer {
         let mut up = [[0.0; 3]; MAX_JOINTS];
         let mut down = [[0.0; 3]; MAX_JOINTS];
         for (k, je) in self.joints.iter().enumerate() {
-            let (w, d) = self.moment(p, k);
+            let w = p.w[k];
             up[k] = cross(w, self.acc);
             down[k] = if je.rot {
-                cross(cross(w, d), self.acc)
+                cross(cross(w, p.d[k]), self.acc)
             } else {
                 let ma = je.mass_after;
-                cross([ma * w[0], ma * w[1], ma * w[2]], self.acc)
+                [ma * up[k][0], ma * up[k][1], ma * up[k][2]]
             };
         }
         for &(j, coef) in &self.comp {
-            let (z, d) = self.moment(p, j);
-            let u = cross(z, d);
+            let z = p.w[j];
+            let u = cross(z, p.d[j]);
             let oj = self.joints[j].order;
+            let row = &mut out[j];
             for (k, je) in self.joints.iter().enumerate() {
-                let dtau = if je.order < oj {
-                    // upstream (a rotation; a translation upstream moves nothing relative to gravity)
-                    if je.rot {
-                        -dot(up[k], u)
-                    } else {
-                        0.0
-                    }
-                } else {
+                let dtau = if je.order >= oj {
                     dot(down[k], z)
+                } else if je.rot {
+                    // upstream (a translation upstream moves nothing relative to gravity)
+                    -dot(up[k], u)
+                } else {
+                    0.0
                 };
-                out[j][k] += coef * je.gain * dtau;
+                row[k] = (coef * je.gain).fma(dtau, row[k]);
             }
         }
     }
@@ -354,7 +357,8 @@ impl ComplianceLayer {
     /// The effective values of `q` (into `eff`) and their Jacobian `∂q_eff/∂q` (into `jac`, row-major J × J).
     #[cfg(test)]
     pub(crate) fn effective_with_jacobian(&self, q: &[f64], eff: &mut [f64], jac: &mut [f64]) {
-        let p = self.pass(q);
+        let mut p = Record::new();
+        self.pass(q, &mut p);
         self.effective_of(&p, q, eff);
         let mut m = [[0.0; MAX_JOINTS]; MAX_JOINTS];
         self.jacobian_of(&p, &mut m);
@@ -381,8 +385,9 @@ impl ComplianceLayer {
         };
         let mut jac = [[0.0; MAX_JOINTS]; MAX_JOINTS];
         let mut r = [0.0; MAX_JOINTS];
+        let mut p = Record::new();
         for it in 1..=MAX_INVERSION_ITERATIONS {
-            let p = self.pass(q);
+            self.pass(q, &mut p);
             self.effective_of(&p, q, eff);
             let (mut worst, mut at, mut met) = (0.0f64, 0, true);
             for j in 0..nj {

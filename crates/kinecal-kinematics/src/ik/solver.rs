@@ -324,9 +324,12 @@ impl IkSolver {
                 for (i, o) in order.iter_mut().enumerate() {
                     *o = i;
                 }
-                order[..n].sort_by(|&a, &b| {
-                    distance(seeds.q(a), reference).total_cmp(&distance(seeds.q(b), reference))
-                });
+                // each distance once (in the comparator it was a tenth of a calibrated solve)
+                let mut dist = [0.0f64; 8];
+                for (i, d) in dist.iter_mut().enumerate().take(n) {
+                    *d = distance(seeds.q(i), reference);
+                }
+                order[..n].sort_by(|&a, &b| dist[a].total_cmp(&dist[b]));
                 let r = self.converge(target, &seeds, &order[..n], &o, ws, out, 1);
                 ws.seeds = seeds;
                 self.finish(target, &o, r, ws, out).map(|_| ())
