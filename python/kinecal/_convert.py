@@ -38,7 +38,7 @@ def as_float_array(x: object, name: str) -> FloatArray:
         a = np.asarray(x)
     except (TypeError, ValueError, OverflowError) as e:  # ragged nested sequences, huge Python ints
         raise DataError(f"`{name}` must be a numeric array: {e}") from None
-    if a.dtype == np.bool_ or not (np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.floating)):
+    if a.dtype.kind not in "iuf":  # signed/unsigned integers and floats; not bool, complex, strings, objects
         raise DataError(f"`{name}` must be a real numeric array, got dtype {a.dtype}")
     out = np.array(a, dtype=np.float64, order="C", copy=True) if not a.flags.aligned else a
     return np.ascontiguousarray(out, dtype=np.float64)

@@ -17,6 +17,7 @@ residual that stays large means the joint readings do not match the points.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -115,8 +116,7 @@ def plan(
         idx = np.arange(SCREEN_ROWS) * (n - 1) // (SCREEN_ROWS - 1)
         sub_pr = None if point_of_row is None else point_of_row[idx]
         d = (predicted(robot, joints[idx], sub_pr, offsets) - measured[idx]).ravel()
-        with np.errstate(all="ignore"):
-            sub_rms = float(np.sqrt(np.dot(d, d) / SCREEN_ROWS))
+        sub_rms = math.sqrt(float(np.dot(d, d)) / SCREEN_ROWS)  # NaN or inf pass through, without a warning
         if sub_rms <= FAR / 2:  # False for NaN
             return robot, None
     if frame == "auto" and not (np.isfinite(measured).all() and np.isfinite(joints).all()):
