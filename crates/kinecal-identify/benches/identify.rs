@@ -120,13 +120,7 @@ fn compliance_problem(n: usize, points: usize) -> Box<dyn Model + Send + Sync> {
         }
     }
     let deg = std::f64::consts::PI / 180.0 * 1e-3;
-    for (name, c) in [
-        ("j2.c", 2.987),
-        ("j3.c", -3.238),
-        ("j4.c", -8.723),
-        ("j5.c", -25.489),
-        ("j6.c", -28.161),
-    ] {
+    for (name, c) in kinecal_kinematics::testing::ICLI2020_COMPLIANCE {
         v[nominal.param_index(name).unwrap()] = c * deg;
     }
     let mut q = Vec::with_capacity(6 * n);

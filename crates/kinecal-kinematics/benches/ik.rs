@@ -22,6 +22,7 @@ use kinecal_kinematics::ik::{
     ClosedForm, ClosedFormOptions, IkOptions, IkSolver, Numerical, NumericalOptions, Solutions,
     Target,
 };
+use kinecal_kinematics::testing::{joint_samples, ICLI2020_COMPLIANCE};
 use kinecal_kinematics::{builtin, Robot};
 use std::hint::black_box;
 
@@ -29,22 +30,7 @@ const N: usize = 1000;
 
 /// Deterministic joint vectors inside the limits (splitmix64).
 fn joints(robot: &Robot, n: usize, seed: u64) -> Vec<f64> {
-    let mut s = seed;
-    let mut next = || {
-        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = s;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let mut q = Vec::with_capacity(n * robot.n_joints());
-    for _ in 0..n {
-        for l in robot.joint_limits() {
-            let (lo, hi) = l.unwrap_or((-3.0, 3.0));
-            q.push(lo + (hi - lo) * next());
-        }
-    }
-    q
+    joint_samples(robot, n, seed, (-3.0, 3.0))
 }
 
 fn targets(robot: &Robot, q: &[f64]) -> Vec<Target> {
@@ -142,13 +128,7 @@ fn calibrated(c: &mut Criterion) {
 /// `robot` with the compliances of Icli 2020 Table 5.1 (10⁻³ °/(N·m) → rad/(N·m)).
 fn compliant(robot: &Robot) -> Robot {
     let mut v = robot.values();
-    for (name, c) in [
-        ("j2.c", 2.987),
-        ("j3.c", -3.238),
-        ("j4.c", -8.723),
-        ("j5.c", -25.489),
-        ("j6.c", -28.161),
-    ] {
+    for (name, c) in ICLI2020_COMPLIANCE {
         let k = robot
             .parameters()
             .iter()

@@ -13,23 +13,7 @@ use std::hint::black_box;
 
 /// Deterministic pseudo-random joint vectors inside the joint limits (splitmix64).
 fn joints(robot: &Robot, n: usize) -> Vec<f64> {
-    let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
-    let mut next = || {
-        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = s;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let lim = robot.joint_limits();
-    let mut q = Vec::with_capacity(n * robot.n_joints());
-    for _ in 0..n {
-        for l in lim {
-            let (lo, hi) = l.unwrap_or((-3.0, 3.0));
-            q.push(lo + (hi - lo) * next());
-        }
-    }
-    q
+    kinecal_kinematics::testing::joint_samples(robot, n, 0x9E37_79B9_7F4A_7C15, (-3.0, 3.0))
 }
 
 fn bench(c: &mut Criterion) {

@@ -9,6 +9,37 @@ use nalgebra::{Matrix4, Vector3};
 use proptest::prelude::*;
 use std::f64::consts::PI;
 
+/// Icli 2020, Table 5.1: the identified joint compliances of the KUKA KR6 R700 sixx, in its unit 10⁻³ °/(N·m)
+/// (multiply by `1e-3 · π / 180` for rad/(N·m)).
+pub const ICLI2020_COMPLIANCE: [(&str, f64); 5] = [
+    ("j2.c", 2.987),
+    ("j3.c", -3.238),
+    ("j4.c", -8.723),
+    ("j5.c", -25.489),
+    ("j6.c", -28.161),
+];
+
+/// `n` deterministic joint vectors (row-major `n × J`), uniform inside the joint limits, `unlimited` for a joint
+/// without limits: splitmix64 from `seed`, reproducible without a random-number dependency.
+pub fn joint_samples(robot: &Robot, n: usize, seed: u64, unlimited: (f64, f64)) -> Vec<f64> {
+    let mut s = seed;
+    let mut next = || {
+        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = s;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut q = Vec::with_capacity(n * robot.n_joints());
+    for _ in 0..n {
+        for l in robot.joint_limits() {
+            let (lo, hi) = l.unwrap_or(unlimited);
+            q.push(lo + (hi - lo) * next());
+        }
+    }
+    q
+}
+
 /// Angles that are often exactly special (0, ±π/2, π) or anything.
 pub fn angle() -> impl Strategy<Value = f64> {
     prop_oneof![

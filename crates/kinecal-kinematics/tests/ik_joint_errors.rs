@@ -20,13 +20,7 @@ use nalgebra::{Matrix6, Vector6};
 use std::f64::consts::PI;
 
 /// Icli 2020, Table 5.1: identified compliances, 10⁻³ °/(N·m).
-const COMPLIANCE: [(&str, f64); 5] = [
-    ("j2.c", 2.987),
-    ("j3.c", -3.238),
-    ("j4.c", -8.723),
-    ("j5.c", -25.489),
-    ("j6.c", -28.161),
-];
+const COMPLIANCE: [(&str, f64); 5] = kinecal_kinematics::testing::ICLI2020_COMPLIANCE;
 
 const POSES: usize = if cfg!(debug_assertions) { 200 } else { 2000 };
 

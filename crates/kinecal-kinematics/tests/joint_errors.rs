@@ -160,13 +160,7 @@ fn kr6_coupling_is_included_and_matters() {
     let r = builtin::load("kuka_kr6_r700_sixx_trical31").unwrap();
     let mut v = r.values();
     let deg = PI / 180.0 * 1e-3;
-    for (name, c) in [
-        ("j2.c", 2.987),
-        ("j3.c", -3.238),
-        ("j4.c", -8.723),
-        ("j5.c", -25.489),
-        ("j6.c", -28.161),
-    ] {
+    for (name, c) in kinecal_kinematics::testing::ICLI2020_COMPLIANCE {
         v[r.param_index(name).unwrap()] = c * deg;
     }
     let r = r.with_values(&v).unwrap();

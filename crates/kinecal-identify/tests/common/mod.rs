@@ -5,13 +5,7 @@ use kinecal_kinematics::eval::{positions_batch, Program, Span};
 use kinecal_kinematics::{builtin, Robot};
 
 /// Icli 2020, Table 5.1: the identified joint compliances of the KR6 R700 sixx, 10⁻³ °/(N·m).
-pub const TABLE51_COMPLIANCE: [(&str, f64); 5] = [
-    ("j2.c", 2.987),
-    ("j3.c", -3.238),
-    ("j4.c", -8.723),
-    ("j5.c", -25.489),
-    ("j6.c", -28.161),
-];
+pub const TABLE51_COMPLIANCE: [(&str, f64); 5] = kinecal_kinematics::testing::ICLI2020_COMPLIANCE;
 
 /// splitmix64 with Box–Muller normals: reproducible without extra dependencies.
 pub struct Rng {

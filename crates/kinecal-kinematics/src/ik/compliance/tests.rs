@@ -5,6 +5,7 @@ use crate::builtin;
 use crate::eval::effective_joints;
 use crate::ik::invert_joint_errors;
 use crate::robot::{GravitySpec, JointTermsSpec, JointType, LinkSpec, Mass, RobotSpec};
+use crate::testing::{joint_samples, ICLI2020_COMPLIANCE};
 
 /// The KR6 R700 sixx (masses and 6 kg payload of Icli 2020) with Icli's Table 5.1 geometry and compliances
 /// times `scale`.
@@ -13,13 +14,7 @@ fn kr6(scale: f64) -> Robot {
     let truth = builtin::load("kuka_kr6_r700_sixx_icli2020").unwrap();
     let r = nominal.with_values(&truth.values()).unwrap();
     let mut v = r.values();
-    for (name, c) in [
-        ("j2.c", 2.987),
-        ("j3.c", -3.238),
-        ("j4.c", -8.723),
-        ("j5.c", -25.489),
-        ("j6.c", -28.161),
-    ] {
+    for (name, c) in ICLI2020_COMPLIANCE {
         let k = r.parameters().iter().position(|p| p.name == name).unwrap();
         v[k] = scale * c * 1e-3 * std::f64::consts::PI / 180.0;
     }
@@ -66,22 +61,7 @@ fn prismatic_arm() -> Robot {
 }
 
 fn configurations(robot: &Robot, n: usize, seed: u64) -> Vec<f64> {
-    let mut s = seed;
-    let mut next = || {
-        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = s;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let mut q = Vec::new();
-    for _ in 0..n {
-        for l in robot.joint_limits() {
-            let (lo, hi) = l.unwrap_or((-0.4, 0.4));
-            q.push(lo + (hi - lo) * next());
-        }
-    }
-    q
+    joint_samples(robot, n, seed, (-0.4, 0.4))
 }
 
 /// The compiled layer's effective values are the general layer's (same operations: equal to rounding).
