@@ -137,6 +137,23 @@ pub(super) fn group_rows<const R: usize>(
     }
 }
 
+/// The output lengths of a batch Jacobian of `n` configurations: `jac` `(rows·n) × m`, `poses` `16 n`.
+pub(super) fn check_jacobian_outputs(
+    jac: &[f64],
+    poses: Option<&[f64]>,
+    rows: usize,
+    m: usize,
+    n: usize,
+) -> Result<()> {
+    check_len("jac", jac.len(), rows * m * n, || {
+        format!("length {rows}·{n} × {m}")
+    })?;
+    if let Some(p) = poses {
+        check_len("poses", p.len(), 16 * n, || format!("length 16 × {n}"))?;
+    }
+    Ok(())
+}
+
 /// Batch identification Jacobian: for `n` configurations writes the stacked `(rows·n) × m` Jacobian, row-major, into
 /// `jac` (row `rows·i + k` is component k of configuration i), and, if given, the `n` end frames as row-major 4 × 4
 /// matrices into `poses` (`16 n`).
@@ -154,12 +171,7 @@ pub fn identification_jacobian_batch(
     let n = check_joints(q, nj)?;
     let m = program.n_cols;
     let rows = kind.rows();
-    check_len("jac", jac.len(), rows * m * n, || {
-        format!("length {rows}·{n} × {m}")
-    })?;
-    if let Some(p) = poses.as_deref() {
-        check_len("poses", p.len(), 16 * n, || format!("length 16 × {n}"))?;
-    }
+    check_jacobian_outputs(jac, poses.as_deref(), rows, m, n)?;
     let block = rows * m;
     for_each_recorded(
         program,

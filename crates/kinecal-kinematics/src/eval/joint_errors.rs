@@ -30,7 +30,7 @@
 //! derivatives of the joint deflections, `cⱼ ∂τⱼ/∂p` and `τⱼ` for `cⱼ` (the backlash and periodic factors of
 //! `joint_terms.rs` in the same matrix), over the J' joints with an active term.
 
-use super::batch::{group_rows, identification_jacobian_batch};
+use super::batch::{check_jacobian_outputs, group_rows, identification_jacobian_batch};
 use super::gravity_pass::{GravityPass, Lanes, PassScratch};
 use super::joint_terms::{TermCol, Terms};
 use super::joints::check_joints;
@@ -214,18 +214,8 @@ impl<'a> EffectiveJoints<'a> {
         q_eff: &mut [f64],
     ) -> Result<()> {
         let n = check_joints(q, self.nj)?;
-        match &self.terms {
-            Some(t) => {
-                let t = t.with_directions(self.robot, &[], n, directions)?;
-                self.eval_terms(Some(&t), 0, q, q_eff)
-            }
-            None => {
-                if let Some(d) = directions {
-                    super::directions::check_directions("directions", d, n, self.nj, false)?;
-                }
-                self.eval_terms(None, 0, q, q_eff)
-            }
-        }
+        let terms = Terms::for_call(self.terms.as_ref(), self.robot, &[], n, directions)?;
+        self.eval_terms(terms.as_ref(), 0, q, q_eff)
     }
 
     /// The effective joints of `q` (rows `first …`, checked) with the terms `terms` into `q_eff`.
@@ -527,15 +517,7 @@ impl<'a> JointErrorJacobian<'a> {
         let robot = self.robot;
         let nj = robot.n_joints();
         let n = check_joints(q, nj)?;
-        let terms = match &self.terms {
-            Some(t) => Some(t.with_directions(robot, self.columns, n, directions)?),
-            None => {
-                if let Some(d) = directions {
-                    super::directions::check_directions("directions", d, n, nj, false)?;
-                }
-                None
-            }
-        };
+        let terms = Terms::for_call(self.terms.as_ref(), robot, self.columns, n, directions)?;
         let Some(plan) = &self.plan else {
             return identification_jacobian_batch(program, q, kind, jac, poses);
         };
@@ -547,12 +529,7 @@ impl<'a> JointErrorJacobian<'a> {
         }
         let m = columns.len();
         let rows = kind.rows();
-        check_len("jac", jac.len(), rows * m * n, || {
-            format!("length {rows}·{n} × {m}")
-        })?;
-        if let Some(p) = poses.as_deref() {
-            check_len("poses", p.len(), 16 * n, || format!("length 16 × {n}"))?;
-        }
+        check_jacobian_outputs(jac, poses.as_deref(), rows, m, n)?;
         let terms = terms.as_ref();
         let block = rows * m;
         let mut ws = Workspace::new(program);

@@ -48,7 +48,28 @@ impl<'a> Terms<'a> {
         n: usize,
         directions: Option<&'a [f64]>,
     ) -> Result<Option<Terms<'a>>> {
-        match Terms::of(robot, values)? {
+        Terms::for_call(
+            Terms::of(robot, values)?.as_ref(),
+            robot,
+            columns,
+            n,
+            directions,
+        )
+    }
+
+    /// The terms of one call from those set up without directions (`base`, from [`Terms::of`]): `base` with the
+    /// call's `n × J` directions, checked — also when the robot has no terms (then `None`).
+    ///
+    /// # Errors
+    /// As [`Terms::new`] for the directions.
+    pub fn for_call(
+        base: Option<&Terms<'a>>,
+        robot: &Robot,
+        columns: &[usize],
+        n: usize,
+        directions: Option<&'a [f64]>,
+    ) -> Result<Option<Terms<'a>>> {
+        match base {
             Some(t) => t.with_directions(robot, columns, n, directions).map(Some),
             None => {
                 if let Some(d) = directions {
