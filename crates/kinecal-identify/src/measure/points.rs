@@ -202,15 +202,9 @@ impl Model for PointsModel {
             });
             let blk = &j[6 * c * mc..6 * (c + 1) * mc];
             for (col, &at) in split.robot_at.iter().enumerate() {
-                let w = [blk[3 * mc + col], blk[4 * mc + col], blk[5 * mc + col]];
-                // ∂P = ∂t + ∂ω × d
-                let cross = [
-                    w[1] * d[2] - w[2] * d[1],
-                    w[2] * d[0] - w[0] * d[2],
-                    w[0] * d[1] - w[1] * d[0],
-                ];
+                let c = point_column(blk, mc, col, &d);
                 for i in 0..3 {
-                    jac[(3 * k + i, at)] = blk[i * mc + col] + cross[i];
+                    jac[(3 * k + i, at)] = c[i];
                 }
             }
             for &(q, at) in &split.extra {
@@ -271,14 +265,9 @@ impl Model for PointsModel {
                     }
                 } else {
                     for (col, &at) in split.robot_at.iter().enumerate() {
-                        let w = [blk[3 * mc + col], blk[4 * mc + col], blk[5 * mc + col]];
-                        let cross = [
-                            w[1] * d[2] - w[2] * d[1],
-                            w[2] * d[0] - w[0] * d[2],
-                            w[0] * d[1] - w[1] * d[0],
-                        ];
-                        for i in 0..3 {
-                            out.set(i, at, blk[i * mc + col] + cross[i]);
+                        let c = point_column(blk, mc, col, &d);
+                        for (i, v) in c.into_iter().enumerate() {
+                            out.set(i, at, v);
                         }
                     }
                 }
@@ -299,4 +288,17 @@ impl Model for PointsModel {
             gram,
         )
     }
+}
+
+/// Column `col` of a point's 3 rows from its configuration's pose Jacobian `blk` (row-major `6 × mc`, rows
+/// `[∂t; ∂ω]`) and its offset `d = R·o` in the world frame: `∂P = ∂t + ∂ω × d`.
+#[inline(always)]
+fn point_column(blk: &[f64], mc: usize, col: usize, d: &[f64; 3]) -> [f64; 3] {
+    let w = [blk[3 * mc + col], blk[4 * mc + col], blk[5 * mc + col]];
+    let cross = [
+        w[1] * d[2] - w[2] * d[1],
+        w[2] * d[0] - w[0] * d[2],
+        w[0] * d[1] - w[1] * d[0],
+    ];
+    std::array::from_fn(|i| blk[i * mc + col] + cross[i])
 }
